@@ -38,6 +38,7 @@ from .cage import Similarity, enclosing_cage, fit_similarity
 from .errors import FeaturePointError, WorkbenchError
 from .model import FaceModel, Part
 from .sibson import sibson_coordinates
+from .targets import repair_targets
 
 METHODS = ("sibson", "rbf-thin-plate", "rbf-gaussian")
 CAGE_RULES = ("similarity", "fixed")
@@ -156,45 +157,6 @@ def interpolate_displacements(
     raise WorkbenchError(f"unknown interpolation method {method!r} (one of {', '.join(METHODS)})")
 
 
-#: Midline feature points from top to bottom, as the standard defines them: targets that
-#: reverse this order fold the skin between the two points.
-VERTICAL_ORDER = ("11.1", "9.3", "9.15", "8.1", "2.2", "2.3", "8.2", "2.10", "2.1")
-
-
-def order_inversions(model_points: Mapping[str, np.ndarray],
-                     targets: Mapping[str, np.ndarray]) -> list[str]:
-    """Pairs of midline points whose targets are in the reverse vertical order of the model's.
-
-    Checks consecutive present points of :data:`VERTICAL_ORDER` (y is up); each entry says
-    e.g. ``"2.10 is above 2.1 on the model but below it in the targets"``.
-    """
-    chain = [i for i in VERTICAL_ORDER if i in model_points and i in targets]
-    out = []
-    for a, b in zip(chain, chain[1:], strict=False):
-        if model_points[a][1] > model_points[b][1] and targets[a][1] < targets[b][1]:
-            out.append(f"{a} is above {b} on the model but below it in the targets")
-    return out
-
-
-def _separate_coincident_targets(
-    ids: list[str], P: np.ndarray, T: np.ndarray, tol: float
-) -> tuple[np.ndarray, dict[str, float]]:
-    """Move apart targets that coincide while their (aligned) model points ``P`` do not.
-
-    The later point of each such pair gets target ``T[first] + (P[later] - P[first])``;
-    returns the new targets and ``{"2.4+8.3": offset length}`` for the report.
-    """
-    T = T.copy()
-    done: dict[str, float] = {}
-    for a in range(len(ids)):
-        for b in range(a + 1, len(ids)):
-            apart = np.linalg.norm(P[b] - P[a])
-            if apart > tol and np.linalg.norm(T[b] - T[a]) <= tol:
-                T[b] = T[a] + (P[b] - P[a])
-                done[f"{ids[a]}+{ids[b]}"] = float(apart)
-    return T, done
-
-
 def _merge_coincident(
     ids: list[str], P: np.ndarray, T: np.ndarray, tol: float
 ) -> tuple[np.ndarray, np.ndarray, dict[str, float]]:
@@ -229,7 +191,8 @@ def calibrate(
     cage_rule: str = "similarity",
     cage_margin: float = 0.25,
     target_surface: tuple[np.ndarray, np.ndarray] | None = None,
-    separate_coincident: bool = False,
+    target_policy: str = "repair",
+    untangle: bool = True,
 ) -> tuple[FaceModel, CalibrationReport]:
     """Deform ``model`` so that its feature points move to ``targets``.
 
@@ -247,14 +210,20 @@ def calibrate(
         rides along with it; ``"fixed"``: no global fit, cage fixed.
     cage_margin
         Cage distance outside the bounding box, relative to its diagonal.
-    separate_coincident
-        Targets that coincide while the model's points do not (song.fdp puts
-        the inner and the outer lip corner on one vertex; the generic faces
-        have a lip between them) squash the model between them. With this on,
-        the second target is moved off the first by the model's own offset
-        (after the global similarity), so those points no longer land exactly
-        on their given targets; the report lists the pairs
-        (``separated_targets``). Off by default: targets are honoured.
+    target_policy
+        What to do with targets that no deformation reaches without a fold
+        (:mod:`workbench.targets`): ``"repair"`` (default) moves coincident
+        targets of distinct points apart by the model's own offset (half each
+        way) and drops the worse point of each midline order inversion (the
+        one farther from what the other targets predict); ``"keep"`` honours
+        every target as given. The report lists what was changed
+        (``target_repairs``); points not on their given targets show it in
+        their residuals.
+    untangle
+        Replace the displacement around triangles that still turn over by a
+        biharmonic patch that keeps the feature points
+        (:func:`workbench.untangle.untangle`); the report says how many
+        vertices moved (``untangle``).
     target_surface
         ``(V, F)`` of the target's skin, when there is one: the report then
         gives the surface distance from the calibrated skin to it (sampled
@@ -289,19 +258,29 @@ def calibrate(
     skin = model.skin
     Vs = sim.apply(skin.vertices)
 
-    separated: dict[str, float] = {}
-    if separate_coincident:
-        T, separated = _separate_coincident_targets(ids, P, T, tol=1e-9 * model.size)
-    sites, site_targets, merged = _merge_coincident(ids, P, T, tol=1e-9 * model.size)
-    disp = site_targets - sites
     # Free points (e.g. 7.1, inside the head) go to their target, or move with the field.
     free = [fp for fp in model.feature_points.values() if not fp.bound]
     Q = sim.apply(np.array([fp.position for fp in free])) if free else np.zeros((0, 3))
     everything = np.vstack([Vs, P, T, Q])
     cage = enclosing_cage(everything, margin=cage_margin)
+    tol = 1e-9 * model.size
+    used, T, repairs = repair_targets(ids, P, T, model.positions(), cage, tol, target_policy)
+    P = P[[ids.index(i) for i in used]]
+    sites, site_targets, merged = _merge_coincident(used, P, T, tol=tol)
+    disp = site_targets - sites
     all_sites = np.vstack([sites, cage])
     all_disp = np.vstack([disp, np.zeros_like(cage)])
     Vnew = Vs + interpolate_displacements(all_sites, all_disp, Vs, method)
+    untangled = None
+    if untangle:
+        from .untangle import untangle as untangle_folds
+
+        pinned = np.zeros(len(Vs), bool)
+        # Only the points that have a target: a dropped or untargeted point may move.
+        pinned[[model.feature_point(i).vertex for i in used
+                if model.feature_point(i).part == skin.name]] = True
+        Vnew, untangled = untangle_folds(Vs, Vnew, skin.faces, pinned,
+                                         orientation=skin.vertices)
 
     new_parts = dict(model.parts)
     new_parts[skin.name] = skin.with_vertices(Vnew, pivot=sim.apply(skin.pivot[None])[0])
@@ -345,9 +324,15 @@ def calibrate(
     )
     from .meshlab import hausdorff_distance, self_intersecting_faces
 
-    extra: dict[str, Any] = {"merged_sites": merged, "separated_targets": separated,
-                             "flipped_near": flipped_near,
-                             "order_inversions": order_inversions(model.positions(), targets)}
+    extra: dict[str, Any] = {
+        "merged_sites": merged, "flipped_near": flipped_near,
+        "target_repairs": repairs.as_dict(),
+        "order_inversions": list(repairs.inversions),
+        "untangle": untangled.as_dict() if untangled is not None else None,
+    }
+    changed = set(repairs.dropped) | {i for k in repairs.separated for i in k.split("+")}
+    honoured = [r for i, r in residuals.items() if i not in changed]
+    extra["max_relative_residual_honoured"] = max(honoured, default=0.0) / float(placed.size)
     # Only what calibration made: intersections the generic model already had are not news.
     extra["self_intersections"] = int(np.setdiff1d(
         self_intersecting_faces(Vnew, skin.faces),

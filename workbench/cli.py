@@ -253,12 +253,17 @@ def calibrate(
     points: PointsOpt = None,
     method: Annotated[Method, typer.Option("--method")] = Method.sibson,
     report: Annotated[Path | None, typer.Option("--report", help="Write the JSON report.")] = None,
-    separate_coincident: Annotated[
+    keep_targets: Annotated[
         bool,
         typer.Option(
-            "--separate-coincident",
-            help="Keep the model's offset between points whose targets coincide.",
+            "--keep-targets",
+            help="Honour every target as given: no separation of coincident targets, no "
+            "dropping of targets out of the standard's vertical order.",
         ),
+    ] = False,
+    no_untangle: Annotated[
+        bool,
+        typer.Option("--no-untangle", help="Leave flipped triangles as the interpolant made them."),
     ] = False,
 ) -> None:
     """Deform a generic model so its feature points land on targets (Sibson DFFD or RBF)."""
@@ -285,7 +290,8 @@ def calibrate(
     else:
         raise WorkbenchError("calibrate needs --targets FILE|MODEL, or both --front and --side")
     out_model, rep = cal.calibrate(
-        m, tgt, method=method.value, target_surface=surface, separate_coincident=separate_coincident
+        m, tgt, method=method.value, target_surface=surface,
+        target_policy="keep" if keep_targets else "repair", untangle=not no_untangle,
     )
     written = save_model(out_model, output)
     d = {"model": m.name, "targets": desc, **rep.as_dict(), **extra}
@@ -295,7 +301,8 @@ def calibrate(
         written.append(report)
     out.print(
         f"calibrated {m.name} to {desc} ({method.value}): {len(rep.residuals)} skin points, "
-        f"max residual {rep.max_relative_residual:.2e} of the face size, "
+        f"max residual {rep.extra['max_relative_residual_honoured']:.2e} of the face size "
+        f"(on the targets used as given), "
         f"{rep.flipped_faces} flipped, {rep.degenerate_faces} new degenerate and "
         f"{rep.extra['self_intersections']} newly self-intersecting triangles"
     )
@@ -311,8 +318,19 @@ def calibrate(
         out.print(
             f"[yellow]coincident points {k} merged; their targets differ by up to {v:.4g}[/yellow]"
         )
-    for inv in rep.extra["order_inversions"]:
-        out.print(f"[yellow]targets out of the standard's order: {inv}[/yellow]")
+    fixes = rep.extra["target_repairs"]
+    for k, v in fixes["separated"].items():
+        out.print(f"[yellow]targets of {k} coincide; moved apart by the model's offset "
+                  f"{v:.4g}[/yellow]")
+    for k, why in fixes["dropped"].items():
+        out.print(f"[yellow]target of {k} dropped: {why}[/yellow]")
+    if not fixes["dropped"]:
+        for inv in rep.extra["order_inversions"]:
+            out.print(f"[yellow]targets out of the standard's order: {inv}[/yellow]")
+    if rep.extra["untangle"] and rep.extra["untangle"]["moved"]:
+        u = rep.extra["untangle"]
+        out.print(f"untangled {u['flipped_before']} flipped triangles ({u['moved']} vertices "
+                  f"moved, at most {u['max_change']:.3g}; {u['flipped_after']} left)")
     if rep.flipped_faces:
         near = ", ".join(f"{k} ({v})" for k, v in rep.extra["flipped_near"].items())
         out.print(

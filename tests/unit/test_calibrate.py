@@ -134,29 +134,72 @@ def test_surface_distance_to_the_target():
     assert rep.extra["surface_distance"]["mean"] > 1.0
 
 
-def test_separating_coincident_targets_keeps_the_model_offset():
+def test_coincident_targets_are_separated_by_the_model_offset():
     m = blob_model(9)
     ids = [i for i, fp in m.feature_points.items() if fp.part == "skin"][:2]
     T = targets_from_model(m)
-    T[ids[1]] = T[ids[0]].copy()  # two targets on one spot
-    _, squashed = calibrate(m, T)
-    assert squashed.residuals[ids[1]] < 1e-9 * m.size  # honoured by default
-    out, rep = calibrate(m, T, separate_coincident=True)
+    spot = T[ids[0]].copy()
+    T[ids[1]] = spot  # two targets on one spot
+    _, squashed = calibrate(m, T, target_policy="keep")
+    assert squashed.residuals[ids[1]] < 1e-9 * m.size  # honoured when asked to keep
+    out, rep = calibrate(m, T)
     key = f"{ids[0]}+{ids[1]}"
     sim = rep.similarity  # the offset is kept as the global similarity maps it
     offset = sim.scale * (m.position(ids[1]) - m.position(ids[0])) @ np.asarray(sim.rotation).T
-    assert rep.extra["separated_targets"][key] == pytest.approx(np.linalg.norm(offset))
+    assert rep.extra["target_repairs"]["separated"][key] == pytest.approx(np.linalg.norm(offset))
     np.testing.assert_allclose(out.position(ids[1]) - out.position(ids[0]), offset,
                                atol=1e-9 * m.size)
+    # Half each way about the given spot: the pair's midpoint is the spot.
+    np.testing.assert_allclose((out.position(ids[0]) + out.position(ids[1])) / 2, spot,
+                               atol=1e-9 * m.size)
+    assert rep.extra["max_relative_residual_honoured"] < 1e-9
 
 
-def test_order_inversions_are_reported():
-    from workbench.calibrate import order_inversions
+def test_unknown_target_policy():
+    m = blob_model()
+    with pytest.raises(WorkbenchError, match="unknown target policy"):
+        calibrate(m, targets_from_model(m), target_policy="guess")
 
-    model = {"2.10": np.array([0.0, -40.0, 10.0]), "2.1": np.array([0.0, -45.0, 8.0]),
-             "2.2": np.array([0.0, -10.0, 12.0])}
-    good = {k: v * 1.1 for k, v in model.items()}
-    bad = dict(good, **{"2.1": np.array([0.0, -40.0, 8.0]), "2.10": np.array([0.0, -43.0, 10.0])})
-    assert order_inversions(model, good) == []
-    assert order_inversions(model, bad) == ["2.10 is above 2.1 on the model but below it in the "
-                                            "targets"]
+
+@pytest.fixture(scope="module")
+def generic_a():
+    from workbench.datasets import resolve_model
+
+    return resolve_model("generic-a")
+
+
+def test_generic_a_to_generic_b(generic_a):
+    """The issue's case: every point on target, no fold, nothing repaired."""
+    from workbench.calibrate import load_targets
+
+    T, _, target = load_targets("generic-b")
+    out, rep = calibrate(generic_a, T, target_surface=(target.skin.vertices, target.skin.faces))
+    assert rep.max_relative_residual < 1e-9
+    assert rep.flipped_faces == 0 and rep.extra["self_intersections"] == 0
+    fixes = rep.extra["target_repairs"]
+    assert fixes["separated"] == {} and fixes["dropped"] == {}
+    assert rep.extra["untangle"]["flipped_before"] == 0
+    assert rep.extra["surface_distance"]["mean"] < 0.01 * rep.face_size
+
+
+def test_generic_a_to_song(generic_a, third_party):
+    """song.fdp is inconsistent (two lip-corner pairs on one vertex each, 2.1 above 2.10):
+    the repair policy separates the pairs, drops 2.1 (the point the other targets
+    contradict most) and untangles what folds remain; every other point is on target."""
+    from workbench.calibrate import load_targets
+
+    T, _, song = load_targets(third_party("crystal_ttvs", "song.fdp"))
+    out, rep = calibrate(generic_a, T)
+    fixes = rep.extra["target_repairs"]
+    assert set(fixes["separated"]) == {"2.4+8.3", "2.5+8.4"}
+    assert list(fixes["dropped"]) == ["2.1"]
+    assert fixes["leave_one_out"]["2.1"] > 2 * fixes["leave_one_out"]["2.10"]
+    assert rep.flipped_faces == 0
+    assert rep.extra["max_relative_residual_honoured"] < 1e-9
+    for a, b in (("2.4", "8.3"), ("2.5", "8.4")):  # the pair straddles the given spot
+        np.testing.assert_allclose((out.position(a) + out.position(b)) / 2, T[a], atol=1e-9)
+    # Honouring the targets as given folds the lips and the chin, as the report says.
+    _, kept = calibrate(generic_a, T, target_policy="keep", untangle=False)
+    assert kept.flipped_faces > 10
+    assert kept.extra["order_inversions"] == [
+        "2.10 is above 2.1 on the model but below it in the targets"]
