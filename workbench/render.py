@@ -55,6 +55,9 @@ ROLE_COLORS: dict[str, tuple[float, float, float]] = {
 #: Parts hidden behind the lips in a neutral face (their points are not labelled).
 INTERIOR_ROLES = frozenset({"teeth_upper", "teeth_lower", "tongue"})
 
+#: The inside of the skin seen through the mouth or the neck: a dark mouth cavity.
+CAVITY_COLOR = (0.22, 0.07, 0.07)
+
 BACKGROUND = (1.0, 1.0, 1.0)
 DEFAULT_SIZE = (800, 600)
 VIEW_ANGLE_DEG = 30.0
@@ -117,6 +120,15 @@ def add_model(
     for part in model.parts.values():
         mesh = part_to_polydata(part, None if vertices is None else vertices.get(part.name))
         kw = dict(smooth_shading=True, specular=0.15, specular_power=12.0, opacity=opacity)
+        if part.role == "skin" and faces_outward(part):
+            # Through the open mouth, eyes or neck one sees the skin's inside: draw it as a
+            # dark cavity, not as lit skin. A second actor over the same mesh shows only the
+            # back faces (VTK ignores a backface property's colour when the mesh has RGB
+            # scalars), so both follow when the mesh's points are updated in place.
+            kw["culling"] = "back"
+            pl.add_mesh(mesh, color=CAVITY_COLOR, culling="front", smooth_shading=True,
+                        ambient=0.25, diffuse=0.6, specular=0.0, opacity=opacity,
+                        pickable=False)
         if part.role == "skin" and skin_scalars is not None:
             mesh.point_data["scalars"] = np.asarray(skin_scalars)
             pl.add_mesh(mesh, scalars="scalars", **kw, **scalar_kw)
@@ -126,6 +138,23 @@ def add_model(
             pl.add_mesh(mesh, color=part_color(part), **kw)
         meshes[part.name] = mesh
     return meshes
+
+
+def faces_outward(part: Part) -> bool:
+    """Whether ``part``'s triangles are wound with their normals pointing out of it.
+
+    True when the area-weighted normals point away from the part's centroid on
+    the whole (open meshes such as a face with an open mouth and neck count);
+    a mesh wound the other way, or inconsistently, gives False, and its inside
+    is then drawn like its outside.
+    """
+    V, F = np.asarray(part.vertices), np.asarray(part.faces)
+    if len(F) == 0:
+        return False
+    T = V[F]
+    n = np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0])  # length = 2 x area
+    out = T.mean(axis=1) - V[np.unique(F)].mean(axis=0)
+    return float(np.einsum("ij,ij->", n, out)) > 0.0
 
 
 def facing_feature_points(model: FaceModel, eye: np.ndarray) -> list[str]:
