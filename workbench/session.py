@@ -65,14 +65,17 @@ class Session:
 
     def rig(self, index: int = 0):
         """The rig of ``models[index]``, built once per session."""
-        key = (id(self.models[index]), tuple(sorted(self.rig_options.items())))
-        rig = self._rigs.get(key)
-        if rig is None:
+        model = self.models[index]
+        key = (id(model), tuple(sorted(self.rig_options.items())))
+        # The entry holds its model: an id is only unique while its object lives, and a
+        # collected model's id may be reused by a new one that must not get its rig.
+        entry = self._rigs.get(key)
+        if entry is None or entry[0] is not model:
             from .rig import build_rig
 
-            rig = build_rig(self.models[index], **self.rig_options)
-            self._rigs[key] = rig
-        return rig
+            entry = (model, build_rig(model, **self.rig_options))
+            self._rigs[key] = entry
+        return entry[1]
 
     def pose(self, index: int = 0, frame: FapFrame | None = None) -> dict[str, np.ndarray]:
         """Vertex positions by part name of ``models[index]`` under ``frame``

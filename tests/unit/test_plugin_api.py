@@ -73,6 +73,19 @@ def test_session_is_read_only_and_keeps_rigs():
         Session(())
 
 
+def test_a_cached_rig_belongs_to_its_model_not_to_a_reused_id():
+    """Rigs are cached by id(model); an id can be reused once a model is collected,
+    so an entry left by another model under the same id must not be returned."""
+    m = blob_model()
+    s = Session.of(m, depth=30.0, margin=6.0)
+    key = (id(m), tuple(sorted(s.rig_options.items())))
+    stale = object()
+    s._rigs[key] = (blob_model(1), stale)  # what a collected model with m's id left behind
+    rig = s.rig()
+    assert rig is not stale and rig is s.rig()
+    assert s.replace(frame=None).rig() is rig  # kept across replace for the same model
+
+
 def test_workbench_layer_image_and_show(tmp_path):
     wb = Workbench(blob_model(), fp="3.5", depth=30.0, margin=6.0)  # blob has no FAPU
     layer = wb.layer("sibson-weights")

@@ -6,7 +6,9 @@ loopback port, once per test module. Chromium is Debian's ``/usr/bin/chromium``
 skip with the reason when it or Playwright is absent. Playwright never
 downloads a browser here.
 
-The page fixture and the helpers that wait on the page are in ``test_browser.py``.
+The helpers that wait on the page are in ``test_browser.py``; the ``page``
+fixture here (a fresh page with the first picture drawn) is its
+``workbench_page``, for the other browser test modules.
 """
 
 from __future__ import annotations
@@ -96,3 +98,11 @@ def server_url(browser, tmp_path_factory):
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
+
+
+@pytest.fixture
+def page(browser, server_url):
+    """A fresh page on this module's workbench, with the first picture drawn."""
+    from test_browser import workbench_page
+
+    yield from workbench_page(browser, server_url)

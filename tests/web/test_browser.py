@@ -26,16 +26,22 @@ REPO = Path(__file__).resolve().parents[2]
 PAGE_TIMEOUT_MS = 30_000
 
 
-@pytest.fixture
-def page(browser, server_url):
-    """A fresh page on the workbench, with the first picture drawn."""
+def workbench_page(browser, url: str):
+    """Generator behind the ``page`` fixtures (here and in conftest.py): a fresh page on
+    the workbench at ``url`` in a new browser context, with the first picture drawn."""
     context = browser.new_context(viewport={"width": 1280, "height": 800}, accept_downloads=True)
     pg = context.new_page()
     pg.set_default_timeout(PAGE_TIMEOUT_MS)
-    pg.goto(server_url)
+    goto_workbench(pg, url)
     wait_for_picture(pg)
     yield pg
     context.close()
+
+
+@pytest.fixture
+def page(browser, server_url):
+    """A fresh page on the workbench, with the first picture drawn."""
+    yield from workbench_page(browser, server_url)
 
 
 # -- helpers -----------------------------------------------------------------
@@ -59,6 +65,16 @@ def _poll(page, condition, what: str, timeout_ms: int = PAGE_TIMEOUT_MS):
         if time.monotonic() > deadline:
             raise AssertionError(f"timed out after {timeout_ms} ms waiting for {what}")
         page.wait_for_timeout(150)
+
+
+def goto_workbench(page, url: str) -> None:
+    """Open the workbench page, waiting while the server still counts the previous test's
+    browser as connected (it then answers with the "in use" page, status 503)."""
+    def admitted():
+        response = page.goto(url)
+        return True if response is not None and response.status != 503 else None
+
+    _poll(page, admitted, "the workbench to be free (the previous browser to disconnect)")
 
 
 def wait_for_picture(page) -> np.ndarray:
@@ -240,3 +256,32 @@ def test_screenshot_button_offers_a_png(page):
     with page.expect_download() as download:
         link.click()
     assert download.value.suggested_filename.endswith(".png")
+
+
+def test_a_second_browser_is_refused_while_the_first_keeps_working(browser, server_url, page):
+    other = browser.new_context(viewport={"width": 900, "height": 500})
+    try:
+        second = other.new_page()
+        second.set_default_timeout(PAGE_TIMEOUT_MS)
+        response = second.goto(server_url)
+        assert response.status == 503
+        second.locator("#workbench-in-use").wait_for()
+        text = second.inner_text("body")
+        assert "This workbench is in use" in text and "facewb serve MODEL --port" in text
+        docs_screenshot(second, "in-use")
+        # the first browser keeps working: a FAP slider still deforms its model
+        before = show_posed_model(page)
+        page.locator("#fap-group-2 .v-expansion-panel-title").click()
+        thumb = page.locator(".v-slider:has(#fap-slider-3) .v-slider-thumb")
+        thumb.focus()
+        thumb.press("End")
+        after = wait_for_change(page, before, min_fraction=0.01)
+        page.locator("#reset-faps").click()
+        wait_for_change(page, after)
+        # once it leaves, the second browser gets the workbench
+        page.context.close()
+        goto_workbench(second, server_url)
+        wait_for_picture(second)
+        assert second.locator("#fap-panels .v-expansion-panel").count() == 10
+    finally:
+        other.close()

@@ -109,3 +109,81 @@ def test_screenshot_is_the_rendered_picture(ws, tmp_path):
     img = read_png(path)
     assert img.shape == (240, 320, 3)
     assert (img.sum(axis=2) < 700).mean() > 0.05  # the face, not a blank window
+
+
+# -- one browser per server (workbench.app.gate) --------------------------------
+
+
+def test_gate_admits_one_browser_at_a_time():
+    from workbench.app.gate import SessionGate
+
+    g = SessionGate()
+    assert g.admits("a") and g.admits("b")  # nobody connected yet
+    assert g.connect("a")
+    assert g.admits("a") and not g.admits("b")  # the owner may reload, others may not
+    assert not g.connect("b")
+    assert g.connect("a")  # a second tab of the same browser
+    g.disconnect("b")  # never admitted: no effect
+    g.disconnect("a")
+    assert not g.admits("b")
+    g.disconnect("a")
+    assert g.owner is None and g.admits("b") and g.connect("b")
+
+
+def test_gate_middleware_refuses_a_second_browser_until_the_first_leaves():
+    import asyncio
+
+    from aiohttp import CookieJar, WSMsgType, web
+    from aiohttp.test_utils import TestClient, TestServer
+
+    from workbench.app.gate import COOKIE, SessionGate, gate_middleware
+
+    gate = SessionGate()
+
+    async def index(request):
+        return web.Response(text="<html>the workbench</html>", content_type="text/html")
+
+    async def ws_handler(request):
+        ws = web.WebSocketResponse()
+        await ws.prepare(request)
+        async for msg in ws:
+            if msg.type == WSMsgType.TEXT:
+                await ws.send_str(msg.data)
+        return ws
+
+    async def scenario():
+        app = web.Application(middlewares=[gate_middleware(gate)])
+        app.router.add_get("/index.html", index)
+        app.router.add_get("/ws", ws_handler)
+        server = TestServer(app)
+        first = TestClient(server, cookie_jar=CookieJar(unsafe=True))
+        second = TestClient(server, cookie_jar=CookieJar(unsafe=True))
+        await first.start_server()
+        try:
+            r = await first.get("/index.html")
+            assert r.status == 200 and "the workbench" in await r.text()
+            assert COOKIE in {c.key for c in first.session.cookie_jar}
+            ws = await first.ws_connect("/ws")
+            await ws.send_str("ping")
+            assert (await ws.receive_str()) == "ping"
+            refused = await second.get("/index.html")
+            text = await refused.text()
+            assert refused.status == 503 and "facewb serve MODEL --port" in text
+            assert "the workbench</html>" not in text
+            assert (await first.get("/index.html")).status == 200  # the owner reloads
+            r = await second.get("/ws", headers={"Upgrade": "websocket",
+                                                 "Connection": "Upgrade"})
+            assert r.status == 403
+            await ws.close()
+            for _ in range(200):  # the server side of the close is asynchronous
+                if gate.owner is None:
+                    break
+                await asyncio.sleep(0.01)
+            assert gate.owner is None
+            r = await second.get("/index.html")
+            assert r.status == 200 and "the workbench" in await r.text()
+        finally:
+            await first.close()
+            await second.close()
+
+    asyncio.run(scenario())

@@ -5,8 +5,10 @@ browser as images by trame-vtk's remote view; the page (trame-vuetify) holds
 the model picker, the plugin panel, the FAP sliders, the ``.fap`` timeline,
 the screenshot button and the selected feature point.
 
-One trame server process has one state: every browser connected to it sees
-and drives the same workspace (see ``docs/web.md``).
+One trame server process has one state, so one browser at a time drives it:
+a second browser gets a page saying the workbench is in use and how to start
+another server (:mod:`workbench.app.gate`; see ``docs/web.md``). Rigs are
+built in a worker thread while the page stays responsive.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import os
 import re
 import tempfile
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +28,9 @@ from .. import mpeg4  # noqa: E402
 from ..errors import WorkbenchError  # noqa: E402
 from ..fap import FIRST_LOW_LEVEL, ExpressionParam, VisemeParam  # noqa: E402
 from ..plugin import Param, available  # noqa: E402
-from .workspace import Workspace  # noqa: E402
+from .gate import SessionGate, gate_middleware  # noqa: E402
+from .photo_panel import build_photo_panel  # noqa: E402
+from .workspace import RigNotReady, Workspace  # noqa: E402
 
 #: Colour maps offered for ``cmap`` parameters (the plugin's default is added).
 CMAPS = ("viridis", "magma_r", "Reds", "coolwarm", "RdBu_r", "plasma", "cividis", "turbo")
@@ -126,7 +131,13 @@ def make_app(model_spec: str | None = None, port: int = 0, host: str = "127.0.0.
     ws.build_rig()
     ws.draw()
     shots = Path(tempfile.mkdtemp(prefix="facewb-shots-"))
-    server.enable_module({"serve": {"shots": str(shots)}})
+    downloads = Path(tempfile.mkdtemp(prefix="facewb-downloads-"))
+    server.enable_module({"serve": {"shots": str(shots), "downloads": str(downloads)}})
+    gate = SessionGate()
+    # before the web app starts: a second browser gets a refusal page (workbench.app.gate)
+    ctrl.on_server_bind.add(lambda web: web.app.middlewares.append(gate_middleware(gate)))
+    # one rig build at a time; a later request wins (Workspace.rig_job skips stale ones)
+    rig_pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="facewb-rig")
 
     entries = available()
     plugins = {e.name: p for e, p, _ in entries if p is not None}
@@ -163,6 +174,22 @@ def make_app(model_spec: str | None = None, port: int = 0, host: str = "127.0.0.
     state.shot_url = ""
     state.shot_name = ""
     state.layer_notes = []
+    state.mesh_upload = None
+    state.points_upload = None
+    state.cleanup = None
+    state.rig_status = ""
+    state.fp_edit = False
+    state.edit_fp = ws.session.selected_fp
+    state.edit_fp_items = [
+        {"title": f"{p.id} {p.description}", "value": p.id} for p in mpeg4.feature_points()]
+    state.constraint_title = ""
+    state.constraint_lines = []
+    state.undo_label = ""
+    state.points_path = str(ws.default_points_path())
+    state.points_url = ""
+    state.points_name = ""
+    state.points_saved = ""
+    pending = {"faps": False}
 
     def fail(exc: Exception) -> None:
         state.error = str(exc) if isinstance(exc, WorkbenchError) else (
@@ -196,15 +223,72 @@ def make_app(model_spec: str | None = None, port: int = 0, host: str = "127.0.0.
             return
         try:
             ws.load_model(model)
-            ws.build_rig()
         except Exception as exc:
             fail(exc)
             state.model = ws.model_spec
             return
         state.error = ""
-        state.fp_items = sorted(ws.model.feature_points)
+        state.points_path = str(ws.default_points_path())
+        _model_changed()
+
+    def _model_changed():
+        """The primary model is new or edited: lists, cards, then the rig in the background."""
+        _describe_model()
         _show_selection()
-        _apply_faps()
+        _start_rig()
+        push()  # at rest until the rig is there; the FAPs (kept) apply then
+
+    def _describe_model():
+        state.model = ws.model_spec
+        state.model_items = ws.model_choices()
+        state.fp_items = list(ws.model.feature_points)
+        c = ws.cleanup
+        state.cleanup = None if c is None else {**c.summary.as_dict(),
+                                                "warnings": list(c.warnings)}
+        report = ws.constraint_report()
+        if not ws.model.feature_points:
+            state.constraint_title = "no feature points: place them with Edit"
+        elif report:
+            state.constraint_title = (f"{len(report)} constraint clause"
+                                      f"{'s' if len(report) != 1 else ''} violated "
+                                      f"(tolerance {report.tol * report.scale:.3g} "
+                                      f"{ws.model.units})")
+        else:
+            state.constraint_title = "location constraints: none violated"
+        state.constraint_lines = ws.constraint_messages()
+        state.undo_label = ws.undo_label or ""
+        state.points_url = ""
+
+    def _start_rig():
+        job = ws.rig_job()
+        if job is None:
+            if not ws.rig_building:  # e.g. undo brought a built rig back
+                state.rig_status = ""
+            return
+        target = ws.session
+        state.rig_status = f"building the rig of {ws.model_spec}\u2026"
+
+        async def run():
+            loop = asyncio.get_running_loop()
+            try:
+                built, error = await loop.run_in_executor(rig_pool, job), None
+            except Exception as exc:  # reported in the page: the model stays at rest
+                built, error = target, exc
+            with state:
+                if not ws.rig_done(built, error):
+                    if not ws.rig_building:
+                        state.rig_status = ""
+                    return  # a later model's build reports
+                state.rig_status = ""
+                if error is not None:
+                    state.error = (f"{ws.model_spec}: no rig, so no FAPs or plugins that need "
+                                   f"one: {ws.rig_error}")
+                if pending["faps"] and error is None:
+                    _apply_faps()
+                else:
+                    push()
+
+        asyncio.ensure_future(run())
 
     @state.change("second_model")
     def on_second(second_model, **_):
@@ -229,7 +313,8 @@ def make_app(model_spec: str | None = None, port: int = 0, host: str = "127.0.0.
     state.change("plugin", *[param_key(n, p.name) for n, pl in plugins.items()
                              for p in pl.parameters])(on_plugin_change)
 
-    def _apply_faps(**_):
+    def _apply_faps(**_) -> bool:
+        """Apply the sliders (queued while the rig builds); whether the picture was sent."""
         values = {f.number: float(state[fap_key(f.number)] or 0) for f in low_faps}
         try:
             vis = (VisemeParam(int(state.viseme), 0, int(state.viseme_blend))
@@ -237,11 +322,17 @@ def make_app(model_spec: str | None = None, port: int = 0, host: str = "127.0.0.
             expr = (ExpressionParam(int(state.expression), int(state.expression_intensity))
                     if state.expression else None)
             ws.set_faps(values, vis, expr)
+        except RigNotReady:
+            pending["faps"] = True  # applied when the rig is ready (the latest values)
+            state.rig_status = f"building the rig of {ws.model_spec}\u2026 (FAPs wait for it)"
+            return False
         except Exception as exc:
             fail(exc)
-            return
+            return False
+        pending["faps"] = False
         state.playing = False
         push()
+        return True
 
     state.change("viseme", "viseme_blend", "expression", "expression_intensity",
                  *[fap_key(f.number) for f in low_faps])(_apply_faps)
@@ -282,13 +373,17 @@ def make_app(model_spec: str | None = None, port: int = 0, host: str = "127.0.0.
     def on_scrub(frame_index, **_):
         if ws.timeline is None or (ws.use_timeline and int(frame_index) == ws.frame_index):
             return
-        ws.set_frame(int(frame_index))
+        try:
+            ws.set_frame(int(frame_index))
+        except WorkbenchError as exc:
+            fail(exc)
+            return
         _show_frame()
 
     def step(delta: int):
         try:
             ws.step(delta)
-        except Exception as exc:
+        except Exception as exc:  # RigNotReady too: the page says so
             fail(exc)
             return
         _show_frame()
@@ -299,8 +394,16 @@ def make_app(model_spec: str | None = None, port: int = 0, host: str = "127.0.0.
         while state.playing and ws.timeline is tl:
             t0 = time.monotonic()
             with state:
-                ws.step(1, wrap=True)
-                _show_frame()
+                try:
+                    ws.step(1, wrap=True)
+                except RigNotReady:
+                    pass  # the playback waits for the rig
+                except WorkbenchError as exc:
+                    fail(exc)
+                    state.playing = False
+                    break
+                else:
+                    _show_frame()
             await asyncio.sleep(max(0.0, period - (time.monotonic() - t0)))
 
     def toggle_play():
@@ -325,6 +428,8 @@ def make_app(model_spec: str | None = None, port: int = 0, host: str = "127.0.0.
         fp = ws.session.selected_fp
         state.selected_fp = fp
         state.fp_info = ws.fp_info(fp) if fp else None
+        if fp:
+            state.edit_fp = fp
         for n, pl in plugins.items():
             for p in pl.parameters:
                 if p.kind == "fp":
@@ -344,6 +449,10 @@ def make_app(model_spec: str | None = None, port: int = 0, host: str = "127.0.0.
         w, h = ws.plotter.window_size
         x = float(pos.get("x", 0)) * w / max(1, size[0])
         y = float(pos.get("y", 0)) * h / max(1, size[1])
+        if state.fp_edit:
+            with state:
+                _edit_at(x, y)
+            return
         try:
             fp = ws.pick(x, y)
         except Exception as exc:
@@ -354,6 +463,92 @@ def make_app(model_spec: str | None = None, port: int = 0, host: str = "127.0.0.
         with state:
             _show_selection()
         push()
+
+    def _edit_at(x: float, y: float):
+        fp = state.edit_fp or ws.session.selected_fp
+        if not fp:
+            fail(WorkbenchError("choose the feature point to place first"))
+            return
+        try:
+            moved = ws.move_point_to_pixel(fp, x, y)
+        except Exception as exc:
+            fail(exc)
+            return
+        if moved is None:
+            return
+        state.error = ""
+        _model_changed()
+
+    def _uploads(value) -> list[dict]:
+        if not value:
+            return []
+        return value if isinstance(value, list) else [value]
+
+    def _content(f: dict) -> bytes:
+        content = f.get("content")
+        if isinstance(content, list):
+            content = b"".join(content)
+        return content or b""
+
+    def import_model():
+        meshes = _uploads(state.mesh_upload)
+        points = _uploads(state.points_upload)
+        if not meshes:
+            fail(WorkbenchError("choose a mesh file to import first"))
+            return
+        try:
+            ws.import_model({f.get("name", ""): _content(f) for f in meshes},
+                            (points[0].get("name", ""), _content(points[0])) if points else None)
+        except Exception as exc:  # the previous model stays
+            fail(exc)
+            return
+        state.error = ""
+        state.points_path = str(ws.default_points_path())
+        _model_changed()
+
+    def clean_model():
+        try:
+            ws.clean()
+        except Exception as exc:
+            fail(exc)
+            return
+        state.error = ""
+        _model_changed()
+
+    def undo_edit():
+        try:
+            ws.undo()
+        except Exception as exc:
+            fail(exc)
+            return
+        state.error = ""
+        _model_changed()
+
+    def save_points():
+        try:
+            path = ws.save_points(state.points_path or None)
+            copy = downloads / path.name
+            ws.save_points(copy)  # the download: the same bytes
+        except Exception as exc:
+            fail(exc)
+            return
+        state.error = ""
+        state.points_path = str(path)
+        state.points_saved = f"saved {path}"
+        state.points_name = path.name
+        state.points_url = f"/downloads/{path.name}?v={state.render_count}"
+        state.render_count += 1
+
+    @state.change("fp_edit")
+    def on_edit_toggle(fp_edit, **_):
+        if fp_edit and ws.session.selected_fp:
+            state.edit_fp = ws.session.selected_fp
+
+    @state.change("edit_fp")
+    def on_edit_fp(edit_fp, **_):
+        if edit_fp and edit_fp in ws.model.feature_points \
+                and edit_fp != ws.session.selected_fp:
+            select_fp(edit_fp)
 
     def select_fp(fp_id):
         try:
@@ -370,6 +565,10 @@ def make_app(model_spec: str | None = None, port: int = 0, host: str = "127.0.0.
     ctrl.toggle_play = toggle_play
     ctrl.screenshot = take_screenshot
     ctrl.select_fp = select_fp
+    ctrl.import_model = import_model
+    ctrl.clean_model = clean_model
+    ctrl.undo_edit = undo_edit
+    ctrl.save_points = save_points
 
     # -- layout --------------------------------------------------------------
     with SinglePageWithDrawerLayout(server, full_height=True) as layout:
@@ -388,6 +587,8 @@ def make_app(model_spec: str | None = None, port: int = 0, host: str = "127.0.0.
                 v3.VSelect(label="Second model (comparison plugins)",
                            v_model=("second_model",), items=("model_items",), clearable=True,
                            density="compact", id="second-model-select")
+                _build_import(v3, html, ctrl)
+                server.photo_calibration = build_photo_panel(server, ws)
                 v3.VSelect(label="Plugin", v_model=("plugin",), items=("plugin_items",),
                            density="compact", id="plugin-select")
                 for name, plugin in plugins.items():
@@ -405,17 +606,28 @@ def make_app(model_spec: str | None = None, port: int = 0, host: str = "127.0.0.
                           style="position: absolute; top: 8px; left: 8px; right: 8px; "
                                 "z-index: 10;",
                           click_close="error = ''")
-                with v3.VCard(v_if="fp_info", id="fp-card", density="compact",
+                with html.Div(v_if="rig_status", id="rig-status",
+                              classes="wb-overlay d-flex align-center pa-2 bg-surface rounded",
+                              style="position: absolute; bottom: 8px; right: 8px; z-index: 6; "
+                                    "opacity: 0.92;"):
+                    v3.VProgressCircular(indeterminate=True, size=18, width=2,
+                                         color="primary", classes="mr-2")
+                    html.Span("{{ rig_status }}", classes="text-body-2")
+                with v3.VCard(id="fp-card", density="compact",
                               classes="wb-overlay",
                               style="position: absolute; bottom: 8px; left: 8px; z-index: 5; "
-                                    "max-width: 320px; opacity: 0.92;"):
-                    v3.VCardTitle("Feature point {{ fp_info.id }}", id="fp-title")
+                                    "max-width: 360px; max-height: 75%; overflow-y: auto; "
+                                    "opacity: 0.92;"):
+                    v3.VCardTitle("Feature point {{ fp_info.id }}", v_if="fp_info",
+                                  id="fp-title")
+                    v3.VCardTitle("No feature point", v_else=True, id="fp-title-none")
                     v3.VCardText(
                         "group {{ fp_info.group }}: {{ fp_info.description }}"
-                        "<br>moved by FAPs: {{ fp_info.faps }}")
+                        "<br>moved by FAPs: {{ fp_info.faps }}", v_if="fp_info")
                     v3.VCardText(
                         "{{ layer_notes.join(' ') }}", v_if="layer_notes.length",
                         classes="text-caption")
+                    _build_fp_editor(v3, html, ctrl)
                 view = vtkw.VtkRemoteView(
                     ws.plotter.render_window,
                     ref="view",
@@ -427,8 +639,69 @@ def make_app(model_spec: str | None = None, port: int = 0, host: str = "127.0.0.
                     style="width: 100%; height: 100%;",
                 )
     ctrl.view_update = view.update
+    _describe_model()
     server.workspace = ws  # for tests and scripts
+    server.gate = gate
     return server
+
+
+def _build_import(v3, html, ctrl) -> None:
+    """Model import (mesh + optional feature points) and the clean-up card."""
+    html.Div("Import a model", classes="text-subtitle-1 mt-2")
+    v3.VFileInput(label="Mesh (.wrl .obj .ply .stl .wfm) and files it uses",
+                  v_model=("mesh_upload",), multiple=True, density="compact", show_size=True,
+                  accept=".wrl,.vrml,.obj,.ply,.stl,.wfm,.vtx,.json,.fdp,.txt",
+                  id="mesh-upload", hide_details=True, classes="mb-1")
+    v3.VFileInput(label="Feature points (.fp.json, .fdp), optional",
+                  v_model=("points_upload",), density="compact", accept=".json,.fdp,.txt",
+                  id="points-upload", hide_details=True, classes="mb-1")
+    v3.VBtn("Import", click=ctrl.import_model, disabled=("!mesh_upload",), size="small",
+            variant="tonal", prepend_icon="mdi-upload", id="import-btn", classes="mb-2")
+    with v3.VCard(v_if="cleanup", id="cleanup-card", variant="outlined", density="compact",
+                  classes="mb-2"):
+        html.Div("{{ cleanup.title }}", classes="text-subtitle-2 pa-2 pb-0",
+                 id="cleanup-title")
+        with v3.VCardText(classes="pa-2"):
+            with html.Table(v_if="cleanup.rows.length", classes="text-caption",
+                            id="cleanup-rows"):
+                with html.Tr(v_for="row in cleanup.rows", key="row.label"):
+                    html.Td("{{ row.label }}")
+                    html.Td("{{ row.count }}", classes="text-right pl-4")
+            html.Div("{{ note }}", v_for="note in cleanup.notes", key="note",
+                     classes="text-caption")
+            html.Div("{{ w }}", v_for="w in cleanup.warnings", key="w",
+                     classes="text-caption text-warning")
+        with v3.VCardActions():
+            v3.VBtn("Clean", click=ctrl.clean_model, disabled=("!cleanup.changed",),
+                    color="primary", variant="tonal", size="small", id="clean-btn")
+
+
+def _build_fp_editor(v3, html, ctrl) -> None:
+    """The feature-point card's editor: Edit toggle, point to place, undo, constraints, save."""
+    with v3.VCardText(classes="pt-0"):
+        v3.VSwitch(v_model=("fp_edit",), label="Edit: a click moves the point",
+                   color="primary", density="compact", hide_details=True, id="fp-edit")
+        with html.Div(v_if="fp_edit", id="fp-editor"):
+            v3.VAutocomplete(label="point to place", v_model=("edit_fp",),
+                             items=("edit_fp_items",), density="compact", hide_details=True,
+                             id="edit-fp-select", classes="mb-1")
+            v3.VBtn("Undo {{ undo_label }}", click=ctrl.undo_edit, disabled=("!undo_label",),
+                    size="small", variant="tonal", prepend_icon="mdi-undo", id="undo-btn",
+                    classes="mb-1")
+            html.Div("{{ constraint_title }}", classes="text-caption font-weight-bold",
+                     id="constraint-title")
+            html.Div("{{ line }}", v_for="line in constraint_lines", key="line",
+                     classes="text-caption constraint-line")
+            v3.VTextField(label="save points to (.fp.json on the server)",
+                          v_model=("points_path",), density="compact", hide_details=True,
+                          id="points-path", classes="mt-2 mb-1")
+            with html.Div(classes="d-flex align-center"):
+                v3.VBtn("Save points", click=ctrl.save_points, size="small", variant="tonal",
+                        prepend_icon="mdi-content-save", id="save-points-btn")
+                html.A("download {{ points_name }}", v_if="points_url", href=("points_url",),
+                       download=("points_name",), id="points-link", classes="ml-2")
+            html.Div("{{ points_saved }}", v_if="points_url", classes="text-caption",
+                     id="points-saved")
 
 
 def _build_fap_panels(v3, html, ctrl) -> None:

@@ -14,7 +14,7 @@ workspace as it was, so the page can show the message and carry on.
 from __future__ import annotations
 
 import tempfile
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -43,9 +43,46 @@ from ..render import (
     write_png,
 )
 from ..session import Session
+from .fpedit import move_feature_point, violation_messages
+from .modelimport import CleanupSummary, cleanup_summary, read_upload
 
 #: Largest ``.fap`` upload accepted (bytes); the page holds the whole file.
 MAX_UPLOAD_BYTES = 50_000_000
+
+#: Edits (point moves, clean-ups) that :meth:`Workspace.undo` can take back.
+MAX_UNDO = 50
+
+
+class RigNotReady(WorkbenchError):
+    """The primary model's rig is being built: FAP edits wait until it is ready."""
+
+
+@dataclass(frozen=True)
+class Cleanup:
+    """What :func:`workbench.cleanup.clean` would do to an imported model.
+
+    Attributes
+    ----------
+    cleaned
+        The cleaned model (the model itself when nothing changes).
+    summary
+        The import card's text (:func:`~workbench.app.modelimport.cleanup_summary`).
+    warnings
+        What the readers warned about while importing.
+    """
+
+    cleaned: Any
+    summary: CleanupSummary
+    warnings: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class _Edit:
+    """An undo step: the session before an edit, whether its rig was built, what the edit was."""
+
+    session: Session
+    rig_ready: bool
+    what: str
 
 
 @dataclass(frozen=True)
@@ -72,7 +109,17 @@ class Workspace:
         self.size = size
         self.model_spec = model_spec or DEFAULT_MODEL
         self.second_spec: str | None = None
-        self.session = Session((resolve_model(self.model_spec),), None, "2.2")
+        # every model read, imported or edited, by spec: switching back finds the edits,
+        # and the models stay alive (a session's rigs are keyed by the model's id)
+        self._models: dict[str, Any] = {self.model_spec: resolve_model(self.model_spec)}
+        self._given_spec = self.model_spec
+        self.cleanups: dict[str, Cleanup] = {}
+        self._history: list[_Edit] = []
+        self._rig_ready = False
+        self._rig_job: Session | None = None
+        self.rig_error: str | None = None
+        self.session = Session((self._models[self.model_spec],), None, "2.2")
+        self.session = self.session.replace(selected_fp=self._valid_fp(self.model))
         self.faps: dict[int, float] = {}
         self.viseme: VisemeParam | None = None
         self.expression: ExpressionParam | None = None
@@ -85,6 +132,7 @@ class Workspace:
         self.plotter = None
         self._meshes: dict | None = None
         self._view_key: tuple | None = None
+        self._view_spec: str | None = None
 
     # -- models ------------------------------------------------------------
     @property
@@ -93,21 +141,43 @@ class Workspace:
         return self.session.model
 
     def model_choices(self) -> list[str]:
-        """Embedded dataset names, plus the current model's spec when it is a file."""
+        """Embedded dataset names, the model given at start when it is a file, the imports."""
         names = [d.name for d in list_datasets()]
-        return names if self.model_spec in names else [self.model_spec, *names]
+        extra = [s for s in self._models if s not in names]
+        return [*extra, *names]
+
+    def _resolve(self, spec: str):
+        model = self._models.get(spec)
+        if model is None:
+            model = resolve_model(spec)
+            self._models[spec] = model
+        return model
 
     def load_model(self, spec: str) -> None:
-        """Make ``spec`` the primary model (its rig is built on the first pose)."""
-        model = resolve_model(spec)
-        others = self.session.models[1:]
-        self.session = Session((model, *others), None, self._valid_fp(model))
+        """Make ``spec`` (a dataset, a path or an imported model's name) the primary model.
+
+        Its rig is built by :meth:`build_rig` or by the job of :meth:`rig_job`;
+        until then the model shows at rest. Edits of the previous model stay
+        with it (choosing it again finds them) but cannot be undone any more.
+        """
+        model = self._resolve(spec)
         self.model_spec = spec
+        self._history.clear()
+        self._set_primary(model, self._valid_fp(model))
+
+    def _set_primary(self, model, selected: str | None) -> None:
+        """A fresh session on ``model`` (no rig yet), keeping the frame and second model."""
+        others = self.session.models[1:]
+        self.session = Session((model, *others), self.session.frame, selected,
+                               self.session.rig_options)
+        self._models[self.model_spec] = model
+        self._rig_ready = False
+        self.rig_error = None
         self._meshes = None
 
     def set_second_model(self, spec: str | None) -> None:
         """The model comparison plugins compare with (``None``: only the primary one)."""
-        models = (self.model,) if not spec else (self.model, resolve_model(spec))
+        models = (self.model,) if not spec else (self.model, self._resolve(spec))
         self.session = self.session.replace(models=models)
         self.second_spec = spec or None
 
@@ -115,11 +185,263 @@ class Workspace:
         fp = self.session.selected_fp
         if fp in model.feature_points:
             return fp
-        return next(iter(sorted(model.feature_points)), None)
+        return next(iter(model.feature_points), None)
+
+    # -- import and clean-up ---------------------------------------------------
+    def import_model(self, files: Mapping[str, bytes],
+                     points: tuple[str, bytes] | None = None) -> str:
+        """Read an uploaded model and make it the primary one; the previous stays when it fails.
+
+        Parameters
+        ----------
+        files, points
+            As :func:`workbench.app.modelimport.read_upload`: the mesh file
+            (and files it refers to) by name, and optionally a feature-point file.
+
+        Returns
+        -------
+        str
+            The name the model goes by in the model lists (the mesh file's name,
+            numbered when an earlier import had it). :attr:`cleanups` holds
+            what the clean-up would change.
+
+        Raises
+        ------
+        ParseError, WorkbenchError
+            See :func:`~workbench.app.modelimport.read_upload`.
+        """
+        from ..cleanup import clean
+
+        upload = read_upload(files, points)
+        cleaned, report = clean(upload.model)
+        spec = self.add_model(upload.mesh_name, upload.model)
+        self.cleanups[spec] = Cleanup(
+            cleaned, cleanup_summary(upload.model.name, report, upload.model.units),
+            upload.warnings)
+        self.load_model(spec)
+        return spec
+
+    @property
+    def cleanup(self) -> Cleanup | None:
+        """The clean-up of the primary model when it was imported (``None`` otherwise)."""
+        return self.cleanups.get(self.model_spec)
+
+    def clean(self) -> CleanupSummary:
+        """Replace the primary model by its cleaned version (undoable); returns the new summary.
+
+        The feature points follow their vertices (:func:`workbench.cleanup.clean`);
+        the rig has to be built again.
+        """
+        from ..cleanup import clean
+
+        if self.cleanup is None:
+            cleaned, _ = clean(self.model)
+        else:
+            cleaned = self.cleanup.cleaned
+        after, report = clean(cleaned)  # what is left to fix: normally nothing
+        self._push_edit("clean-up")
+        self.cleanups[self.model_spec] = Cleanup(
+            after, cleanup_summary(cleaned.name, report, cleaned.units))
+        self._set_primary(cleaned, self._valid_fp(cleaned))
+        return self.cleanups[self.model_spec].summary
+
+    # -- feature-point editing ---------------------------------------------------
+    def _push_edit(self, what: str) -> None:
+        self._history.append(_Edit(self.session, self._rig_ready, what))
+        del self._history[:-MAX_UNDO]
+
+    @property
+    def undo_label(self) -> str | None:
+        """What :meth:`undo` would take back (``None``: nothing)."""
+        return self._history[-1].what if self._history else None
+
+    def undo(self) -> str:
+        """Take back the last edit (point move or clean-up); returns what it was.
+
+        The earlier model comes back with its rig when that was built.
+        """
+        if not self._history:
+            raise WorkbenchError("nothing to undo")
+        edit = self._history.pop()
+        cur = self.session
+        selected = cur.selected_fp if cur.selected_fp in edit.session.model.feature_points \
+            else self._valid_fp(edit.session.model)
+        self.session = edit.session.replace(models=(edit.session.model, *cur.models[1:]),
+                                            frame=cur.frame, selected_fp=selected)
+        self._models[self.model_spec] = self.model
+        if edit.what == "clean-up":
+            self.cleanups.pop(self.model_spec, None)
+        self._rig_ready = edit.rig_ready
+        self.rig_error = None
+        self._meshes = None
+        return edit.what
+
+    def move_point(self, fp_id: str, point: np.ndarray) -> str:
+        """Move (or add) ``fp_id`` to the vertex nearest to ``point`` on the shown mesh.
+
+        ``point`` is a surface point of the picture (model units, the posed face
+        when FAPs are set); see :func:`workbench.app.fpedit.move_feature_point`.
+        The new model replaces the primary one (undoable), ``fp_id`` becomes
+        the selection, and the rig has to be built again. Returns ``fp_id``.
+        """
+        model, _ = move_feature_point(self.model, fp_id, self._pose(), point)
+        self._push_edit(f"move {fp_id}")
+        self._set_primary(model, fp_id)
+        return fp_id
+
+    def pick_point(self, x: float, y: float) -> np.ndarray | None:
+        """The surface point of the primary model under pixel (x, y), or ``None``.
+
+        ``x``, ``y`` are pixels from the lower left of the render window;
+        only the first viewport (the primary model) is picked.
+        """
+        import vtk
+
+        if self.plotter is None:
+            self.draw()
+        renderer = self.plotter.renderers[0]
+        picker = vtk.vtkCellPicker()
+        picker.SetTolerance(0.0005)
+        if not (renderer.IsInViewport(int(x), int(y)) and picker.Pick(x, y, 0, renderer)):
+            return None
+        return np.array(picker.GetPickPosition())
+
+    def move_point_to_pixel(self, fp_id: str, x: float, y: float) -> str | None:
+        """:meth:`move_point` to the surface under pixel (x, y); ``None`` when none is there."""
+        point = self.pick_point(x, y)
+        return None if point is None else self.move_point(fp_id, point)
+
+    def constraint_report(self):
+        """:func:`workbench.mpeg4.check_constraints` on the primary model's points."""
+        return mpeg4.check_constraints(self.model.positions(), self.model.size)
+
+    def constraint_messages(self) -> list[str]:
+        """The violated constraints of the primary model, one line each (with the residual)."""
+        return violation_messages(self.constraint_report(), self.model.units)
+
+    def default_points_path(self) -> Path:
+        """Where Save points writes by default: ``NAME.fp.json`` next to the mesh file the
+        server was started with (the file it reads back), else in the working directory."""
+        spec = Path(self.model_spec)
+        if self.model_spec == self._given_spec and spec.is_file():
+            # the name load_model looks for next to the mesh (io.points_file_for)
+            return spec.with_name(spec.with_suffix("").name + ".fp.json").resolve()
+        stem = Path(self.model_spec.split(" (")[0]).with_suffix("").name or "model"
+        return (Path.cwd() / f"{stem}.fp.json").resolve()
+
+    def save_points(self, path: str | Path | None = None) -> Path:
+        """Write the primary model's feature points as ``.fp.json``, atomically.
+
+        Parameters
+        ----------
+        path
+            Destination (relative: to the server's working directory); ``None``:
+            :meth:`default_points_path`. Must end in ``.fp.json``, in an
+            existing directory.
+        """
+        from ..io.points import write_points
+
+        path = Path(path).expanduser() if path else self.default_points_path()
+        if not path.name.lower().endswith(".fp.json"):
+            raise WorkbenchError(f"{path}: feature points are saved as .fp.json; "
+                                 "give a file name ending in .fp.json")
+        path = path if path.is_absolute() else Path.cwd() / path
+        if not path.parent.is_dir():
+            raise WorkbenchError(f"{path}: the directory {path.parent} does not exist")
+        write_points(self.model, path, source=f"web workbench edit of {self.model_spec}")
+        return path
+
+    # -- rig ---------------------------------------------------------------
+    @property
+    def rig_ready(self) -> bool:
+        """Whether the primary model's rig is built."""
+        return self._rig_ready
+
+    @property
+    def rig_building(self) -> bool:
+        """Whether a :meth:`rig_job` for the primary model is out and not done yet."""
+        return (not self._rig_ready and self._rig_job is not None
+                and self._rig_job.model is self.model)
+
+    def rig_job(self) -> Callable[[], Session] | None:
+        """A function that builds the primary model's rig, for a worker thread.
+
+        Until :meth:`rig_done` gets its result, the model shows at rest, no
+        plugin runs and FAP edits raise :class:`RigNotReady`. The job returns
+        the session it built the rig in; it builds nothing when a later model
+        replaced this one before it started (the later request wins). ``None``
+        instead of a job when the rig is built or cannot be.
+        """
+        if self._rig_ready or self.rig_error is not None:
+            return None
+        session = self._rig_job = self.session
+
+        def job() -> Session:
+            if self.session.model is session.model:
+                session.rig(0)
+            return session
+
+        return job
+
+    def rig_done(self, session: Session, error: BaseException | None = None) -> bool:
+        """Install the rig a :meth:`rig_job` built, or its error; ``False`` when it is stale.
+
+        A model that cannot have a rig (e.g. without feature points) keeps the
+        reason in :attr:`rig_error`: it shows at rest and FAP edits say why.
+        """
+        if session is self._rig_job:
+            self._rig_job = None
+        if session.model is not self.model or self._rig_ready:
+            return False
+        if error is not None:
+            self.rig_error = str(error) if isinstance(error, WorkbenchError) else (
+                f"{type(error).__name__}: {error}")
+            return True
+        cur = self.session
+        # the job's session holds the rig; carry the current frame and selection over
+        self.session = session.replace(models=cur.models, frame=cur.frame,
+                                       selected_fp=cur.selected_fp)
+        self._rig_ready = True
+        self.rig_error = None
+        return True
 
     def build_rig(self) -> None:
-        """Build the primary model's rig now (seconds), so that the first slider move is quick."""
-        self.session.rig(0)
+        """Build the primary model's rig now, on this thread (seconds).
+
+        A model that cannot have a rig keeps the reason in :attr:`rig_error`
+        instead of raising.
+        """
+        if self._rig_ready or self.rig_error is not None:
+            return
+        session = self.session
+        try:
+            session.rig(0)
+        except Exception as exc:
+            self.rig_done(session, exc)
+        else:
+            self.rig_done(session)
+
+    def _check_rig(self) -> None:
+        """Make sure the rig is there for a posed frame (built here unless a job is out)."""
+        if not self._rig_ready and not self.rig_building:
+            self.build_rig()
+        if self._rig_ready:
+            return
+        if self.rig_error is not None:
+            raise WorkbenchError(f"model {self.model.name!r} cannot be animated: "
+                                 f"{self.rig_error}")
+        raise RigNotReady(f"the rig of {self.model_spec} is being built")
+
+    def _pose(self) -> dict[str, np.ndarray]:
+        """Vertices by part as shown: posed with the rig, at rest while it is not there."""
+        if self.session.frame is not None and not self.rig_building:
+            try:
+                self._check_rig()
+            except WorkbenchError:
+                pass
+        if self._rig_ready or self.session.frame is None:
+            return self.session.pose(0)
+        return {name: p.vertices for name, p in self.model.parts.items()}
 
     # -- FAPs --------------------------------------------------------------
     def set_faps(
@@ -128,12 +450,19 @@ class Workspace:
         viseme: VisemeParam | None = None,
         expression: ExpressionParam | None = None,
     ) -> None:
-        """Set the slider FAPs (FAPU, AU for rotations); zeros are dropped. Leaves the timeline."""
+        """Set the slider FAPs (FAPU, AU for rotations); zeros are dropped. Leaves the timeline.
+
+        Raises :class:`RigNotReady` while the rig is being built (the caller
+        applies the values again once it is ready) and :class:`WorkbenchError`
+        for a model that cannot have a rig; neutral values are always accepted.
+        """
         faps = {int(k): float(v) for k, v in values.items() if float(v) != 0.0}
         for k in faps:
             if k < FIRST_LOW_LEVEL:
                 raise WorkbenchError(f"FAP {k} is high-level: give a viseme or expression record")
         frame = self._slider_frame(faps, viseme, expression)  # validates before changing
+        if frame is not None:
+            self._check_rig()
         self.faps, self.viseme, self.expression = faps, viseme, expression
         self.use_timeline = False
         self.session = self.session.replace(frame=frame)
@@ -184,6 +513,7 @@ class Workspace:
         """Show frame ``index`` (0-based, clamped) of the timeline."""
         if self.timeline is None:
             raise WorkbenchError("no .fap file loaded")
+        self._check_rig()
         n = len(self.timeline.frames)
         self.frame_index = int(min(max(int(index), 0), n - 1))
         self.use_timeline = True
@@ -220,7 +550,7 @@ class Workspace:
     def feature_point_positions(self) -> tuple[list[str], np.ndarray]:
         """Ids and current (posed) positions of the primary model's feature points."""
         model = self.model
-        posed = self.session.pose(0)
+        posed = self._pose()
         ids = sorted(model.feature_points)
         P = np.empty((len(ids), 3))
         for k, i in enumerate(ids):
@@ -249,34 +579,39 @@ class Workspace:
         builds a new plotter, keeping the camera when model and layout did not
         change.
         """
-        key = (id(self.model), self.plugin is None, self.layer.n_viewports if self.layer else 1)
-        if self.plugin is None and self._meshes is not None and key == self._view_key:
-            posed = self.session.pose(0)
+        # without its rig the model shows at rest and no plugin runs (it would build the rig
+        # here, on the page's thread): the page draws again when the rig is ready
+        plugin = None if self.rig_building else self.plugin
+        key = (id(self.model), plugin is None, self.layer.n_viewports if self.layer else 1)
+        if plugin is None and self._meshes is not None and key == self._view_key:
+            posed = self._pose()
             for name, mesh in self._meshes.items():
                 mesh.points = posed[name]
             self.plotter.render()
             return False
         old = self.plotter
-        if self.plugin is None:
+        if plugin is None:
             pl = make_plotter(self.size)
-            self._meshes = add_model(pl, self.model, vertices=self.session.pose(0))
+            self._meshes = add_model(pl, self.model, vertices=self._pose())
             set_view(pl, self.model, "front")
             self.layer = None
         else:
-            plugin = load_plugin(self.plugin)
+            plugin = load_plugin(plugin)
             layer = plugin.compute(self.session,
                                    **resolve_params(plugin, self.params, self.session))
             pl = layer_plotter(layer, self.session.models, self.size, "front")
             self._meshes = None
             self.layer = layer
-        key = (id(self.model), self.plugin is None, self.layer.n_viewports if self.layer else 1)
-        if old is not None and key[0] == (self._view_key or (None,))[0]:
+        key = (id(self.model), self.layer is None, self.layer.n_viewports if self.layer else 1)
+        # the same model, or an edit of it (a moved point, a clean-up): keep the camera
+        if old is not None and self.model_spec == self._view_spec:
             pl.camera_position = old.camera_position  # keep what the user turned to
             pl.camera.view_angle = old.camera.view_angle
             pl.reset_camera_clipping_range()
-        if self.session.selected_fp and self.plugin is None:
+        if self.session.selected_fp and self.layer is None:
             add_feature_point_labels(pl, self.model, [self.session.selected_fp])
         self._view_key = key
+        self._view_spec = self.model_spec
         self.plotter = pl
         if old is not None:
             old.close()
@@ -285,21 +620,64 @@ class Workspace:
     def pick(self, x: float, y: float) -> str | None:
         """Select the feature point nearest to the surface under pixel (x, y).
 
-        ``x``, ``y`` are pixels from the lower left of the render window. Only
-        the first viewport (the primary model) is picked. Returns the selected
+        ``x``, ``y`` are pixels from the lower left of the render window. In
+        a layer with several viewports (``compare-models``) a click in
+        viewport ``k`` selects the point of ``session.models[k]`` nearest to
+        the surface there (:meth:`_nearest_in_viewport`). Returns the selected
         id, or ``None`` when no surface is under the pixel.
+        """
+        point = self.pick_point(x, y)
+        if point is None:
+            return self._nearest_in_viewport(x, y)
+        if not self.model.feature_points:
+            return None
+        fp = self.nearest_feature_point(point)
+        self.select(fp)
+        return fp
+
+    def _nearest_in_viewport(self, x: float, y: float) -> str | None:
+        """Select the feature point of viewport k's model (k >= 1) nearest to the surface
+        under pixel (x, y), as that viewport shows it; ``None`` off any surface.
+
+        A plugin may draw model k posed, moved and scaled (compare-models aligns the
+        second model with the first): the shown skin is the layer mesh of viewport k
+        with as many points as model k's skin, so skin-bound points are at their
+        vertex there and the others follow the similarity from the neutral skin to it.
         """
         import vtk
 
-        # Only the first viewport shows the primary model, whose points can be selected.
-        renderer = self.plotter.renderers[0]
-        picker = vtk.vtkCellPicker()
-        picker.SetTolerance(0.0005)
-        if not (renderer.IsInViewport(int(x), int(y)) and picker.Pick(x, y, 0, renderer)):
+        from ..cage import fit_similarity
+
+        if self.layer is None or self.plotter is None:
             return None
-        fp = self.nearest_feature_point(np.array(picker.GetPickPosition()))
-        self.select(fp)
-        return fp
+        for k, renderer in enumerate(self.plotter.renderers):
+            if not (0 < k < len(self.session.models) and renderer.IsInViewport(int(x), int(y))):
+                continue
+            picker = vtk.vtkCellPicker()
+            picker.SetTolerance(0.0005)
+            if not picker.Pick(x, y, 0, renderer):
+                return None
+            model = self.session.models[k]
+            ids = sorted(model.feature_points)
+            P = np.array([model.position(i) for i in ids]).reshape(-1, 3)
+            skin = model.skin
+            shown = next((np.asarray(lm.dataset.points) for lm in self.layer.meshes
+                          if lm.viewport == k and lm.dataset.n_points == len(skin.vertices)),
+                         None)
+            if shown is not None:
+                P = fit_similarity(skin.vertices, shown).apply(P)
+                for n, i in enumerate(ids):
+                    fp = model.feature_points[i]
+                    if fp.part == skin.name:
+                        P[n] = shown[fp.vertex]
+            dist = np.linalg.norm(P - np.array(picker.GetPickPosition()), axis=1)
+            fp_id = ids[int(np.argmin(dist))]
+            if fp_id not in self.model.feature_points:
+                raise WorkbenchError(f"feature point {fp_id} of {model.name!r} (clicked) is not "
+                                     f"on the primary model {self.model.name!r}")
+            self.select(fp_id)
+            return fp_id
+        return None
 
     def screenshot(self, path: str | Path) -> Path:
         """Save the current picture as PNG (atomically)."""
@@ -307,6 +685,19 @@ class Workspace:
             self.draw()
         self.plotter.render()
         return write_png(snapshot(self.plotter), path)
+
+    def add_model(self, name: str, model) -> str:
+        """Offer an in-memory model (e.g. one calibrated from photos) in the model lists.
+
+        Returns the name it goes by (``name``, numbered when taken); choosing it
+        with :meth:`load_model` makes it the primary model.
+        """
+        spec, k = name, 1
+        while spec in self._models or spec in {d.name for d in list_datasets()}:
+            k += 1
+            spec = f"{name} ({k})"
+        self._models[spec] = model
+        return spec
 
     def close(self) -> None:
         if self.plotter is not None:
