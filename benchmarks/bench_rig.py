@@ -17,7 +17,9 @@ Per frame it times, in the same run:
 - baseline 2: a naive per-vertex Python loop over the dense rows.
 
 and prints milliseconds and the ratios baseline / rig. Goal: <= 0.3 ms per frame
-(pose of a motion) at 20k skin vertices.
+(pose of a motion) at 20k skin vertices. Each frame's result is dropped before the
+next, as in playback; the best of five passes over the frames counts. The load
+average is printed before and after: the machine is shared.
 
     python benchmarks/bench_rig.py [--frames 200] [--sizes 1.0 0.45]
 """
@@ -25,6 +27,7 @@ and prints milliseconds and the ratios baseline / rig. Goal: <= 0.3 ms per frame
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -55,7 +58,7 @@ def frames(n: int, seed: int = 0):
     return list(iter_held(out))
 
 
-def best(fn, repeat: int = 3) -> float:
+def best(fn, repeat: int = 5) -> float:
     """Best of ``repeat`` wall-clock runs, seconds."""
     times = []
     for _ in range(repeat):
@@ -63,6 +66,13 @@ def best(fn, repeat: int = 3) -> float:
         fn()
         times.append(time.perf_counter() - t)
     return min(times)
+
+
+def play(fn, items) -> None:
+    """Call ``fn`` on each item and drop the result, as a player does (a list of all
+    results would time the allocation of fresh pages for every frame instead)."""
+    for x in items:
+        fn(x)
 
 
 def bench(model, held, label: str) -> None:
@@ -76,10 +86,10 @@ def bench(model, held, label: str) -> None:
     Ds = [m.displacement for m in motions]
     nf = len(held)
 
-    t_motion = best(lambda: [rig.pose(m) for m in motions]) / nf
-    t_frame = best(lambda: [rig.pose(f) for f in held]) / nf
-    t_sparse = best(lambda: [V + rig.W @ D for D in Ds]) / nf
-    t_dense = best(lambda: [V + Wd @ D for D in Ds]) / nf
+    t_motion = best(lambda: play(rig.pose, motions)) / nf
+    t_frame = best(lambda: play(rig.pose, held)) / nf
+    t_sparse = best(lambda: play(lambda D: V + rig.W @ D, Ds)) / nf
+    t_dense = best(lambda: play(lambda D: V + Wd @ D, Ds)) / nf
 
     def naive(D):
         out = np.empty_like(V)
@@ -88,7 +98,7 @@ def bench(model, held, label: str) -> None:
         return out
 
     few = Ds[:2]
-    t_naive = best(lambda: [naive(D) for D in few], repeat=1) / len(few)
+    t_naive = best(lambda: play(naive, few), repeat=1) / len(few)
     # The sparse product and the loop agree (the baselines compute the same thing).
     assert np.allclose(naive(Ds[0]), V + rig.W @ Ds[0])
 
@@ -112,6 +122,7 @@ def main() -> None:
     ap.add_argument("--sizes", type=float, nargs="+", default=[1.0, 0.45],
                     help="grid spacings of the synthetic face in mm")
     args = ap.parse_args()
+    print("load average (1, 5, 15 min): {:.2f} {:.2f} {:.2f}".format(*os.getloadavg()))
     held = frames(args.frames)
     build_rig(slit_face(4.0))  # warm up (numba kernel load)
     try:
@@ -122,6 +133,7 @@ def main() -> None:
         print(f"generic-b skipped: {exc}")
     for h in args.sizes:
         bench(slit_face(h, "alt"), held, f"slit face at {h} mm")
+    print("\nload average (1, 5, 15 min): {:.2f} {:.2f} {:.2f}".format(*os.getloadavg()))
 
 
 if __name__ == "__main__":

@@ -5,6 +5,11 @@ columns are models; each cell shows the frame where the file's FAPs are most act
 joy file should smile and an anger file frown. Needs ``../shared`` (the files are
 third-party and are never copied into the repository).
 
+Also renders the region-border figures of ``docs/animation.md``: Crystal TTVS
+"emotions" frame 4 on generic-b's cheek with the border rule and with the Sibson
+weights cut at the same borders (``docs/img/animation-border.png``), and the vertical
+displacement along the cheek through 5.3 for both (``animation-border-profile.png``).
+
 Run: ``.venv/bin/python docs/make_contact_sheet.py``.
 """
 
@@ -16,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from workbench import render
+from workbench.atomic import atomic_path
 from workbench.datasets import resolve_model
 from workbench.fapfile import read_fap
 from workbench.io import load_model
@@ -32,6 +38,7 @@ FILES = [
     ("semaine/example2.fap", "SEMAINE example2"),
 ]
 CELL = (300, 300)
+BORDER_FILE = ("crystal_ttvs/7_basic_emotion.fap", 4)
 
 
 def most_active(seq) -> tuple[int, np.ndarray]:
@@ -65,7 +72,78 @@ def main() -> int:
     finally:
         pl.close()
     print(f"wrote {out}")
+    for path in border_figures(models[1]):
+        print(f"wrote {path}")
     return 0
+
+
+def border_figures(model) -> list[Path]:
+    """The border rule against a plain cut on one frame (two PNGs under docs/img)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rel, k = BORDER_FILE
+    values = read_fap(THIRD / rel).values_held()[k]
+    rigs = {"border rule": build_rig(model), "Sibson weights cut at the border":
+            build_rig(model, border="cut")}
+    skin = model.skin
+    es = rigs["border rule"].kinematics.fapu.base("ES")
+    centre = model.position("5.3") + np.array([-6.0, -4.0, 0.0])
+    pl = render.make_plotter((1500, 560), shape=(1, 3))
+    out = []
+    try:
+        for c, (title, rig) in enumerate(rigs.items()):
+            pl.subplot(0, c)
+            render.add_model(pl, model, vertices=rig.pose(values, head=False))
+            pl.add_text(f"{title}\nCrystal TTVS emotions, frame {k}", position="upper_left",
+                        font_size=9, color="black")
+        pl.subplot(0, 2)
+        w = rigs["border rule"].weights("5.3")
+        render.add_model(pl, model, skin_scalars=np.where(w > 0, w, np.nan), cmap="viridis",
+                         clim=(0.0, 1.0), nan_color="lightgrey",
+                         scalar_bar_args={"title": "weight of 5.3", "color": "black"})
+        pl.add_text("weight of 5.3 (grey: outside its region)", position="upper_left",
+                    font_size=9, color="black")
+        for c in range(3):
+            pl.subplot(0, c)
+            pl.camera.focal_point = tuple(centre)
+            pl.camera.position = tuple(centre + np.array([0.35, 0.0, 1.0]) * 1.7 * es)
+            pl.camera.up = (0.0, 1.0, 0.0)
+            pl.camera.view_angle = 30.0
+            pl.camera.clipping_range = (0.05 * es, 10 * es)
+        out.append(render.write_png(render.snapshot(pl), HERE / "img" / "animation-border.png"))
+    finally:
+        pl.close()
+
+    # Vertical displacement along a vertical strip of the cheek through 5.3 (front side).
+    V = skin.vertices
+    p = model.position("5.3")
+    strip = np.flatnonzero((np.abs(V[:, 0] - p[0]) < 1.5) & (V[:, 2] > p[2] - 15.0)
+                           & (np.abs(V[:, 1] - p[1]) < 45.0))
+    strip = strip[np.argsort(V[strip, 1])]
+    fig, (ax, aw) = plt.subplots(1, 2, figsize=(12, 3.8))
+    for (title, rig), style in zip(rigs.items(), ("-", "--"), strict=True):
+        dy = rig.pose(values, head=False)[skin.name][strip, 1] - V[strip, 1]
+        ax.plot(V[strip, 1] - p[1], dy, style, label=title)
+        aw.plot(V[strip, 1] - p[1], rig.weights("5.3")[strip], style, label=title)
+    ax.set_xlabel("height above 5.3 (mm), x = x(5.3)")
+    ax.set_ylabel("vertical displacement (mm)")
+    aw.set_xlabel("height above 5.3 (mm), x = x(5.3)")
+    aw.set_ylabel("weight of 5.3")
+    ax.set_title(f"Crystal TTVS emotions frame {k} on {model.name}")
+    aw.set_title("weight of 5.3 along the same strip")
+    for a in (ax, aw):
+        a.grid(alpha=0.3)
+        a.legend(fontsize=8)
+    fig.tight_layout()
+    path = HERE / "img" / "animation-border-profile.png"
+    with atomic_path(path, suffix=".png") as tmp:
+        fig.savefig(tmp, dpi=100)
+    plt.close(fig)
+    out.append(path)
+    return out
 
 
 if __name__ == "__main__":

@@ -23,34 +23,37 @@ Influence region of feature point j (bound to vertex v_j)
     1. the edge-depth region (Noh et al.): ``h_j(v) < depth_j`` hops from v_j;
     2. the natural-neighbour region: ``S[v, j] > 0``;
     3. the topological cell of j grown by the margin:
-       ``(h_j(v) - h_min(v)) / 2 < margin_j``, where ``h_min`` is the hop
-       distance to the nearest *competing* skin point: the points that move and
-       the slit corners (a fixed point elsewhere only anchors through its
-       Sibson weight; competing too would steepen the border next to it).
-       ``(h_j - h_min) / 2`` is
-       how many hops v lies beyond the hop-distance bisector between j and its
-       nearest competitor. Across a slit the walk from j has to go round the
-       corner, where the corner point (2.4, 3.7, ...) is nearer: a lower-lip vertex
-       next to the mouth corner lies ``hop(2.6, 2.4) / 2`` beyond the bisector of
-       the upper-lip point 2.6, about MW0/8, more than the default margin, so
-       upper-lip FAPs never reach the lower lip and vice versa (topology decides,
-       not distance). The margin is also capped at half the hop distance from j
-       to the nearest corner point (:data:`JUNCTIONS`), so that on a coarse
-       mesh, where hops are few, the rounding cannot carry a region round the
-       corner. Among feature points on open skin the cells touch and the margin
-       makes the regions overlap, so the Sibson interpolation between
-       neighbours is kept.
+       ``beyond_j(v) = (h_j(v) - h_c(v)) / 2 < margin_j``, where ``h_c`` is the
+       distance to the nearest *competitor* other than j: the slit corners
+       (:data:`JUNCTIONS`) and the eyelid margins 3.1-3.4
+       (:data:`COMPETITORS`). ``beyond_j`` is how far v lies past the bisector
+       between j and that competitor. Across a slit the walk from j has to go
+       round the corner, where the corner point (2.4, 3.7, ...) is nearer: a
+       lower-lip vertex next to the mouth corner lies ``h(2.6, 2.4) / 2`` beyond
+       the bisector of the upper-lip point 2.6, about MW0/8, more than the default
+       margin, so upper-lip FAPs never reach the lower lip and vice versa (topology
+       decides, not distance). The margin is also capped at half the distance from
+       j to the nearest corner point, so that on a coarse mesh the rounding cannot
+       carry a region round the corner. Other feature points, moving or not, do
+       not bound cells: on open skin the Sibson coordinates already interpolate
+       smoothly between neighbours, and a cell border between two of them cut a
+       weight still near 0.5 over one margin (the crease lines across the cheeks
+       of Crystal TTVS "emotions" frame 4, the folds under raised brows). The
+       eyelid margins compete so that a raised brow or cheek leaves the lid edge
+       to the lid FAPs.
 Border rule
-    ``W[v, j] = S[v, j] * psi((depth_j - h_j) / margin_j)
-    * psi((margin_j - (h_j - h_min) / 2) / margin_j)``, with ``psi`` the C1
+    ``W[v, j] = S[v, j] * psi((depth_j - h_j) / margin)
+    * psi((margin_j - beyond_j) / (margin_j + inner_j))``, with ``psi`` the C1
     smoothstep ``3x^2 - 2x^3`` clamped to [0, 1]. Sibson coordinates already go
-    continuously to zero at the natural-neighbour border; the two factors bring
-    the weight to zero over the last ``margin_j`` hops before the other two
-    borders instead of cutting it, so the jump between a vertex just inside and
-    its neighbour just outside is the last step of the smoothstep instead of
-    the Sibson coordinate itself (measured in the tests: below 0.2 of the
-    displacement and below the steepest step inside the region, against twice
-    that for a plain cut).
+    to zero with a continuous derivative at the natural-neighbour border; the
+    two factors bring the weight to zero with a continuous derivative at the
+    other two borders instead of cutting it. The cell taper starts ``inner_j =
+    min(margin, h_c(v_j) / 2)`` before the bisector, inside j's own cell, so it
+    stays at least ``margin`` wide even where a corner caps ``margin_j`` and the
+    factor is exactly 1 at the feature point itself (``beyond_j(v_j) = -h_c(v_j)
+    / 2``). Measured in the tests: the weight changes across the border by less
+    than 0.2 of the displacement and below the steepest step inside the region,
+    against twice that for a plain cut.
 Sites masked out leave the diagram
     Where a vertex loses a share E of its Sibson weight to masked sites (the
     lower red lip lies in the 3-D Voronoi cell of the upper-lip point 2.6, 0.3
@@ -71,21 +74,22 @@ Renormalisation
     The weight a vertex gives to fixed sites stays with them, so the skin
     stays where no FAP pulls it.
 Default depth and margin
-    Given as distances in FAPU so that they scale with the face: depth = 0.5 ES0
-    (half the eye separation, about the reach of a facial muscle: a raised cheek
-    or stretched mouth corner pulls the skin some 3 cm around it), margin =
-    0.1 MW0 (below the MW0/8 that keeps the lips apart; see above). Each is
-    converted to hops for each feature point with the *local* mean edge length
-    (of the skin vertices within ``depth`` of the point), so a coarse and a fine
-    mesh of the same face get regions of the same size, and a model meshed
-    finely at the face and coarsely at the back still gets the right hop count
-    where it matters. At least one hop each.
+    Given as distances in FAPU so that they scale with the face: depth = 1.0 ES0
+    (in practice the cell and the natural-neighbour region bound a region long
+    before; the depth limits isolated points such as the ears), margin = 0.1 MW0
+    (below the MW0/8 that keeps the lips apart; see above). With ``metric="hops"``
+    each is converted to hops for each feature point with the *local* mean edge
+    length (of the skin vertices within ``depth`` of the point), so a coarse and a
+    fine mesh of the same face get regions of the same size. At least one hop each.
 Feature-point rows
     A skin vertex carrying feature points has the Sibson unit row (the Lagrange
     property) and factor 1, so it moves by exactly its displacement; the rig
     checks this and then sets those rows exactly. Several feature points bound
     to one vertex share it and the vertex moves by the mean of their
-    displacements.
+    displacements (song.fdp binds the inner and the outer lip corner, 2.4 and
+    8.3, 2.5 and 8.4, to one vertex each): there each point moves by value x
+    FAPU only when the points' motions agree, as they do once the lip pairs
+    are completed; otherwise by the mean. :attr:`Rig.notes` says so.
 Other parts
     The tongue deforms with its own small operator: Sibson coordinates of its
     vertices with respect to its feature points (6.1-6.4) plus a cage around
@@ -123,6 +127,10 @@ DEFAULT_MARGIN = ("MW", 0.1)
 #: Feature points where the contours on the two sides of a slit meet: the lip corners
 #: (inner and outer) and the eye corners.
 JUNCTIONS = frozenset({"2.4", "2.5", "8.3", "8.4", "3.7", "3.8", "3.11", "3.12"})
+#: Feature points that bound the topological cells of the others (``docs/animation.md``):
+#: the slit corners and the eyelid margins (3.1-3.4: the brow and the cheek must not
+#: lift a lid edge the lid FAPs hold).
+COMPETITORS = JUNCTIONS | frozenset({"3.1", "3.2", "3.3", "3.4"})
 #: Masked-away Sibson share over which a vertex's coordinates pass from the full diagram
 #: to the diagram without the masked sites (:func:`_exclude_masked`).
 EXCLUDE_SHARE = (0.1, 0.4)
@@ -145,20 +153,42 @@ _EYE4 = np.eye(4)
 
 @nb.njit(cache=True, error_model="numpy")
 def _deform(indptr, indices, data, V, D, M, out):  # pragma: no cover - compiled
-    """``out[i] = M[:3, :3] @ (V[i] + sum_k W[i, k] D[k]) + M[:3, 3]`` in one pass (CSR W).
+    """``out[i] = M[:3, :3] @ (V[i] + sum_k W[i, k] D[k]) + M[:3, 3]`` (W in CSC form).
 
-    The per-frame cost of the rig: one read of W's entries and of V, one write of
-    ``out``, no temporaries (the scipy product plus the transform makes three
-    passes and two (n, 3) temporaries).
+    The per-frame cost of the rig, in two passes: the rigid transform of every
+    vertex, then, column by column, ``W[:, k]`` times the transformed displacement
+    ``M[:3, :3] @ D[k]`` added to the rows it reaches. Columns whose displacement is
+    zero are skipped without reading their weights, so a frame pays only for the
+    feature points it moves (a quarter to a half of the weights skipped in
+    playback); the rows of one column are sorted, so the scattered writes stay local.
+    No temporaries.
     """
     for i in range(V.shape[0]):
         x, y, z = V[i, 0], V[i, 1], V[i, 2]
-        for p in range(indptr[i], indptr[i + 1]):
-            k = indices[p]
+        out[i, 0] = M[0, 0] * x + M[0, 1] * y + M[0, 2] * z + M[0, 3]
+        out[i, 1] = M[1, 0] * x + M[1, 1] * y + M[1, 2] * z + M[1, 3]
+        out[i, 2] = M[2, 0] * x + M[2, 1] * y + M[2, 2] * z + M[2, 3]
+    for k in range(D.shape[0]):
+        dx, dy, dz = D[k, 0], D[k, 1], D[k, 2]
+        if dx == 0.0 and dy == 0.0 and dz == 0.0:
+            continue
+        ex = M[0, 0] * dx + M[0, 1] * dy + M[0, 2] * dz
+        ey = M[1, 0] * dx + M[1, 1] * dy + M[1, 2] * dz
+        ez = M[2, 0] * dx + M[2, 1] * dy + M[2, 2] * dz
+        for p in range(indptr[k], indptr[k + 1]):
+            i = indices[p]
             w = data[p]
-            x += w * D[k, 0]
-            y += w * D[k, 1]
-            z += w * D[k, 2]
+            out[i, 0] += w * ex
+            out[i, 1] += w * ey
+            out[i, 2] += w * ez
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _transform(V, M, out):  # pragma: no cover - compiled
+    """``out[i] = M[:3, :3] @ V[i] + M[:3, 3]``: a rigid part in one pass (no temporaries;
+    the numpy expression costs a few microseconds of overhead per part and frame)."""
+    for i in range(V.shape[0]):
+        x, y, z = V[i, 0], V[i, 1], V[i, 2]
         out[i, 0] = M[0, 0] * x + M[0, 1] * y + M[0, 2] * z + M[0, 3]
         out[i, 1] = M[1, 0] * x + M[1, 1] * y + M[1, 2] * z + M[1, 3]
         out[i, 2] = M[2, 0] * x + M[2, 1] * y + M[2, 2] * z + M[2, 3]
@@ -216,6 +246,16 @@ class Rig:
     sites: np.ndarray | None = None
     _pupils: Mapping[str, tuple[np.ndarray, np.ndarray, float]] = field(
         repr=False, default_factory=dict)
+    # Column-major copies of the operators for the compiled pose (see _deform).
+    _columns: Mapping[str, sp.csc_matrix] = field(repr=False, init=False)
+
+    def __post_init__(self) -> None:
+        cols = {self.model.skin.name: sp.csc_matrix(self.W)}
+        if self.tongue is not None:
+            cols[self.tongue[0]] = sp.csc_matrix(self.tongue[1])
+        for C in cols.values():
+            C.sort_indices()
+        object.__setattr__(self, "_columns", MappingProxyType(cols))
 
     # -- queries -------------------------------------------------------------
     def weights(self, fp_id: str) -> np.ndarray:
@@ -267,17 +307,20 @@ class Rig:
                 T = H if T is None else H @ T
             W = self.W if name == skin else self.tongue[1] if name == tongue else None
             if moving and W is not None and name not in m.pupil_dilation:
-                # Deformation and rigid transform in one compiled pass.
+                # Deformation and rigid transform in one compiled kernel.
+                C = self._columns[name]
                 res = np.empty_like(V)
-                _deform(W.indptr, W.indices, W.data, V, D, _EYE4 if T is None else T, res)
+                _deform(C.indptr, C.indices, C.data, V, D, _EYE4 if T is None else T, res)
                 out[name] = res
                 continue
             if moving and W is not None:
                 V = V + W @ D
             if name in m.pupil_dilation and name in self._pupils:
                 V = _dilate(V, *self._pupils[name], m.pupil_dilation[name])
-            if T is not None:  # one pass over the vertices for part transform and head
-                V = V @ T[:3, :3].T + T[:3, 3]
+            if T is not None:  # one compiled pass for part transform and head
+                res = np.empty_like(V)
+                _transform(V, T, res)
+                V = res
             out[name] = V
         return out
 
@@ -477,8 +520,8 @@ def build_rig(
     depth
         Edge depth of the influence regions: a distance in model units, a
         ``(FAPU name, factor)`` pair, or ``None`` for :data:`DEFAULT_DEPTH`
-        (0.5 ES0). Converted to hops per feature point with the local mean edge
-        length.
+        (1.0 ES0). With ``metric="hops"`` converted to hops per feature point
+        with the local mean edge length.
     margin
         Width of the smooth border band (and the growth of each point's
         topological cell), the same kinds of value; ``None`` for
@@ -583,14 +626,25 @@ def build_rig(
                                 for v in site_vertex])
         junctions = site_vertex[is_junction]
         site_moves = np.array([any(moves[c] for c in by_vertex[v]) for v in site_vertex])
-        # The competitors that bound a cell: the moving points and the corners. A fixed
-        # point elsewhere only anchors through its Sibson weight (competing as well
-        # would steepen the border next to it).
-        competing = site_moves | is_junction
-        h_min = h[competing].min(axis=0)
+        # The competitors that bound a cell: the slit corners and the eyelid margins
+        # (see the module docstring). The other points, moving or not, interpolate
+        # through their Sibson weights: a cell border between two of them cut a
+        # weight still near 0.5 over one margin (creases, folds).
+        competing = np.array([any(kin.fp_ids[c] in COMPETITORS for c in by_vertex[v])
+                              for v in site_vertex])
+        comp_rows = np.flatnonzero(competing)
+
+        def rival(s: int, cols: np.ndarray) -> np.ndarray:
+            """Distance to the nearest competitor of site s other than s itself."""
+            others = comp_rows[comp_rows != s]
+            if not others.size:
+                return np.full(len(cols), np.inf)
+            return h[np.ix_(others, cols)].min(axis=0)
+
         spans = []
         for s, v in enumerate(site_vertex):
             d_j, m_j = local[s]
+            inner = m_j
             # Never reach past a corner where the two sides of a slit meet: cap the
             # margin at half the distance to the nearest such corner point.
             if junctions.size and not is_junction[s]:
@@ -602,24 +656,30 @@ def build_rig(
                     half = (nearest // 2 if metric == "hops"
                             else 0.5 * nearest - float(edge[junctions[c]]))
                     m_j = max(step, min(m_j, half))
-            spans.append((d_j, m_j))
+            # The taper starts `inner` before the bisector (inside j's own cell), so it
+            # is m_j + inner wide however close the corner; at most half-way back to j,
+            # which keeps the factor 1 at the feature point itself.
+            near = float(rival(s, np.array([int(v)]))[0])
+            if np.isfinite(near):
+                inner = min(inner, 0.5 * near)
+            spans.append((d_j, m_j, inner, local[s][1]))
             for c in by_vertex[int(v)]:
                 if moves[c]:
                     extents[kin.fp_ids[c]] = (float(d_j), float(m_j))
 
         def factor(s: int, rows: np.ndarray) -> np.ndarray:
             """Border factor of moving site s at skin vertices ``rows`` (0 outside)."""
-            d_j, m_j = spans[s]
+            d_j, m_j, inner, band = spans[s]
             hj = h[s, rows]
             with np.errstate(invalid="ignore"):  # inf - inf beyond the depth limit
-                beyond = 0.5 * (hj - h_min[rows])
+                beyond = 0.5 * (hj - rival(s, rows))
             keep = (hj < d_j) & (beyond < m_j)
             out = np.zeros(len(rows))
             if border == "cut" or m_j <= 0:
                 out[keep] = 1.0
             else:
-                out[keep] = smoothstep((d_j - hj[keep]) / m_j) * smoothstep(
-                    (m_j - beyond[keep]) / m_j)
+                out[keep] = smoothstep((d_j - hj[keep]) / band) * smoothstep(
+                    (m_j - beyond[keep]) / (m_j + inner))
             return out
 
         def mask(S: sp.csc_matrix) -> None:

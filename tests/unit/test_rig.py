@@ -332,16 +332,75 @@ def border_jumps(rig, fp_id):
 
 
 def test_border_is_smooth(fine):
-    """Bound: across the border the weight changes by less than 0.2 (of the feature
-    point's displacement) and by less than 0.7 of the steepest change inside the
-    region, so the border adds no step to the surface; cutting the Sibson weights
-    at the same border instead jumps by more than twice as much."""
+    """Bound: across the region border the weight changes by less than 0.2 (of the
+    feature point's displacement) and by less than 0.7 of the steepest change inside
+    the region, so the border adds no step to the surface. Where a topological cell
+    bounds the region (5.3, 9.3, 10.1, 8.5, 4.1 on this face), cutting the Sibson
+    weights at the same border instead jumps by more than twice as much (4.3, whose
+    region a cell bounds only near the eyelid: 1.5 times); 2.1 reaches no cell
+    border, so its border is the natural-neighbour one, where the Sibson coordinate
+    itself goes to zero continuously, and cutting changes it by a few per cent."""
     cut = build_rig(fine.model, border="cut")
-    for k in ("2.1", "4.3", "5.3", "9.3", "10.1"):
+    for k in ("2.1", "4.3", "5.3", "9.3", "10.1", "8.5", "4.1"):
         jump, inner = border_jumps(fine, k)
         jump_cut, _ = border_jumps(cut, k)
         assert jump < 0.2 and jump < 0.7 * inner, (k, jump, inner)
-        assert jump_cut > 2 * jump, (k, jump_cut, jump)
+        if k == "2.1":
+            assert jump_cut == pytest.approx(jump, rel=0.05), (k, jump_cut, jump)
+        else:
+            assert jump_cut > (1.5 if k == "4.3" else 2) * jump, (k, jump_cut, jump)
+
+
+def face_gradients(V, F, U):
+    """(m, 3, 3) gradient of the piecewise-linear field U on each triangle (in its plane)."""
+    E = np.stack([V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]], axis=2)
+    dU = np.stack([U[F[:, 1]] - U[F[:, 0]], U[F[:, 2]] - U[F[:, 0]]], axis=2)
+    return dU @ np.linalg.pinv(E)
+
+
+def border_gradient_jump(rig, fp_id, fap):
+    """Largest jump of the displacement gradient (per unit of the point's displacement,
+    1/mm) between two triangles sharing an edge, across the region border of fp_id and
+    inside it; triangles touching a feature point are left out (the Sibson cone)."""
+    m = rig.model
+    V, F = m.skin.vertices, m.skin.faces
+    U = rig.pose({fap: 200}, head=False)["skin"] - V
+    U /= np.linalg.norm(U[m.feature_point(fp_id).vertex])
+    inside = rig.weights(fp_id) > 0
+    whole, some = inside[F].all(axis=1), inside[F].any(axis=1)
+    pinned = np.zeros(len(V), dtype=bool)
+    pinned[[fp.vertex for fp in m.feature_points.values() if fp.part == "skin"]] = True
+    e = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+    fid = np.tile(np.arange(len(F)), 3)
+    key = np.sort(e, axis=1)
+    order = np.lexsort((key[:, 1], key[:, 0]))
+    key, fid = key[order], fid[order]
+    pair = (key[1:] == key[:-1]).all(axis=1)
+    a, b = fid[:-1][pair], fid[1:][pair]
+    ok = ~(pinned[F[a]].any(axis=1) | pinned[F[b]].any(axis=1))
+    G = face_gradients(V, F, U)
+    jump = np.linalg.norm(G[a] - G[b], axis=(1, 2))
+    across = ok & ((whole[a] != whole[b]) | (some[a] != some[b]))
+    return jump[across].max(), jump[ok & whole[a] & whole[b]].max()
+
+
+def test_displacement_gradient_at_the_border_shrinks_with_the_mesh(fine):
+    """C1 oracle: for a field with a continuous gradient, the gradient jump between
+    neighbouring triangles is O(h) (it halves when the mesh spacing halves); a kink
+    keeps it O(1) and a step makes it grow like 1/h. lift_l_cheek (5.3) and
+    raise_l_m_eyebrow (4.3) at 200 on the 3 mm and 1.5 mm faces (same triangulation
+    pattern): across the region border the jump falls below 0.6 of the coarse one and
+    below the largest jump inside the region, while the Sibson weights cut at the
+    same border make it grow (5.3: by more than 1.5 times)."""
+    coarse_alt = build_rig(slit_face(3.0, "alt", name="coarse-alt"))
+    for fp_id, fap in (("5.3", 41), ("4.3", 33)):
+        j_fine, inside = border_gradient_jump(fine, fp_id, fap)
+        j_coarse, _ = border_gradient_jump(coarse_alt, fp_id, fap)
+        assert j_fine < 0.6 * j_coarse, (fp_id, j_fine, j_coarse)
+        assert j_fine < inside, (fp_id, j_fine, inside)
+    cut_fine = border_gradient_jump(build_rig(fine.model, border="cut"), "5.3", 41)[0]
+    cut_coarse = border_gradient_jump(build_rig(coarse_alt.model, border="cut"), "5.3", 41)[0]
+    assert cut_fine > 1.5 * cut_coarse, (cut_fine, cut_coarse)
 
 
 def test_displacement_is_continuous_at_the_border(fine):
