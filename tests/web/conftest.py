@@ -6,9 +6,9 @@ loopback port, once per test module. Chromium is Debian's ``/usr/bin/chromium``
 skip with the reason when it or Playwright is absent. Playwright never
 downloads a browser here.
 
-The helpers that wait on the page are in ``test_browser.py``; the ``page``
-fixture here (a fresh page with the first picture drawn) is its
-``workbench_page``, for the other browser test modules.
+The helpers that wait on the page are in ``browsing.py`` (a helper module,
+imported by bare name); the ``page`` fixture here (a fresh page with the first
+picture drawn) is its ``workbench_page``, for every browser test module.
 """
 
 from __future__ import annotations
@@ -103,6 +103,6 @@ def server_url(browser, tmp_path_factory):
 @pytest.fixture
 def page(browser, server_url):
     """A fresh page on this module's workbench, with the first picture drawn."""
-    from test_browser import workbench_page
+    from browsing import workbench_page
 
     yield from workbench_page(browser, server_url)

@@ -3,133 +3,29 @@
 Every check waits on the page itself: the picture is compared before and
 after an action by polling screenshots of the view until it changes (or a
 generous timeout fails the test), and texts are awaited with Playwright's
-auto-waiting locators. Skipped when Chromium is absent (see conftest.py).
+auto-waiting locators (the helpers are in browsing.py; the ``page`` fixture is
+conftest.py's). Skipped when Chromium is absent (see conftest.py).
 """
 
 from __future__ import annotations
 
 import io
-import os
-import time
-from pathlib import Path
 from urllib.parse import urljoin
 
-import numpy as np
-import pytest
+from browsing import (
+    PAGE_TIMEOUT_MS,
+    choose,
+    docs_screenshot,
+    goto_workbench,
+    image_difference,
+    show_posed_model,
+    view_image,
+    wait_for_change,
+    wait_for_picture,
+)
 
 from workbench.fap import FapStream, frame_from_values
 from workbench.fapfile import write_fap
-
-REPO = Path(__file__).resolve().parents[2]
-
-#: Waits on the page (a render round trip on a loaded 2-core machine).
-PAGE_TIMEOUT_MS = 30_000
-
-
-def workbench_page(browser, url: str):
-    """Generator behind the ``page`` fixtures (here and in conftest.py): a fresh page on
-    the workbench at ``url`` in a new browser context, with the first picture drawn."""
-    context = browser.new_context(viewport={"width": 1280, "height": 800}, accept_downloads=True)
-    pg = context.new_page()
-    pg.set_default_timeout(PAGE_TIMEOUT_MS)
-    goto_workbench(pg, url)
-    wait_for_picture(pg)
-    yield pg
-    context.close()
-
-
-@pytest.fixture
-def page(browser, server_url):
-    """A fresh page on the workbench, with the first picture drawn."""
-    yield from workbench_page(browser, server_url)
-
-
-# -- helpers -----------------------------------------------------------------
-
-
-def view_image(page) -> np.ndarray:
-    """The view as the browser shows it: (h, w, 3) uint8."""
-    from PIL import Image
-
-    # the overlays (messages, feature-point card) are hidden: only the picture counts
-    png = page.locator("#view").screenshot(style=".wb-overlay { visibility: hidden; }")
-    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))
-
-
-def _poll(page, condition, what: str, timeout_ms: int = PAGE_TIMEOUT_MS):
-    deadline = time.monotonic() + timeout_ms / 1000
-    while True:
-        result = condition()
-        if result is not None:
-            return result
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out after {timeout_ms} ms waiting for {what}")
-        page.wait_for_timeout(150)
-
-
-def goto_workbench(page, url: str) -> None:
-    """Open the workbench page, waiting while the server still counts the previous test's
-    browser as connected (it then answers with the "in use" page, status 503)."""
-    def admitted():
-        response = page.goto(url)
-        return True if response is not None and response.status != 503 else None
-
-    _poll(page, admitted, "the workbench to be free (the previous browser to disconnect)")
-
-
-def wait_for_picture(page) -> np.ndarray:
-    """Wait until the view shows a rendered face (not the white loading canvas)."""
-    page.wait_for_selector("#view img", state="attached")
-
-    def drawn():
-        img = view_image(page)
-        coloured = (img.astype(int).sum(axis=2) < 600).mean()
-        return img if coloured > 0.05 else None
-
-    return _poll(page, drawn, "the first rendered picture")
-
-
-def image_difference(a: np.ndarray, b: np.ndarray) -> float:
-    """Fraction of pixels that differ by more than a little (JPEG/PNG noise)."""
-    if a.shape != b.shape:
-        return 1.0
-    return float((np.abs(a.astype(int) - b.astype(int)).max(axis=2) > 24).mean())
-
-
-def wait_for_change(page, before: np.ndarray, min_fraction: float = 0.002) -> np.ndarray:
-    """Wait until the view differs from ``before`` in at least ``min_fraction`` of its pixels."""
-    def changed():
-        img = view_image(page)
-        return img if image_difference(img, before) >= min_fraction else None
-
-    return _poll(page, changed, "the picture to change")
-
-
-def docs_screenshot(page, name: str) -> None:
-    """Save the page as docs/img/web-<name>.png when FACEWB_DOCS_SCREENSHOTS=1."""
-    if os.environ.get("FACEWB_DOCS_SCREENSHOTS") != "1":
-        return
-    from workbench.atomic import atomic_write
-
-    png = page.screenshot()
-    with atomic_write(REPO / "docs" / "img" / f"web-{name}.png", "wb", encoding=None) as fh:
-        fh.write(png)
-
-
-def choose(page, select_id: str, option_text: str) -> None:
-    """Pick an item of a v-select by the text of its option."""
-    page.locator(f".v-select:has(#{select_id}) .v-field").click()
-    page.locator(".v-overlay--active .v-list-item", has_text=option_text).first.click()
-
-
-def show_posed_model(page) -> np.ndarray:
-    """Make sure no plugin is shown (the tests share one server); returns the picture."""
-    before = view_image(page)
-    if "posed model" not in page.locator(".v-select:has(#plugin-select)").inner_text():
-        choose(page, "plugin-select", "posed model")
-        return wait_for_change(page, before)
-    return before
-
 
 # -- tests -------------------------------------------------------------------
 
@@ -199,6 +95,51 @@ def test_fap_timeline_loads_and_steps(page, tmp_path):
     thumb.press("End")
     page.wait_for_function(
         "document.querySelector('#frame-label').innerText.includes('frame 3 / 3')")
+
+
+def _slider_value(page, fap: int) -> str:
+    return page.locator(f".v-slider:has(#fap-slider-{fap}) .v-slider-thumb").get_attribute(
+        "aria-valuenow")
+
+
+def _wait_for_slider(page, fap: int, value: int) -> None:
+    page.wait_for_function(
+        "([sel, v]) => document.querySelector(sel).getAttribute('aria-valuenow') === v",
+        arg=[f".v-slider:has(#fap-slider-{fap}) .v-slider-thumb", str(value)])
+
+
+def test_sliders_show_the_timelines_held_values(page, tmp_path):
+    show_posed_model(page)
+    # frame 1 sets head_pitch and head_yaw, frame 2 only head_yaw: head_pitch is held
+    frames = [frame_from_values({"head_pitch": 600, "head_yaw": 0}, number=0),
+              frame_from_values({"head_yaw": 900}, number=1)]
+    path = write_fap(tmp_path / "nod.fap", FapStream("2.1", "nod", 25.0, 2), frames)
+    page.locator("#fap-group-7 .v-expansion-panel-title").click()
+    page.locator("#fap-upload").set_input_files(str(path))
+    page.locator("#timeline-name", has_text="nod.fap").wait_for()
+    _wait_for_slider(page, 48, 600)
+    assert _slider_value(page, 49) == "0"
+    first = view_image(page)
+    page.locator("#step-forward").click()
+    page.wait_for_function(
+        "document.querySelector('#frame-label').innerText.includes('frame 2 / 2')")
+    _wait_for_slider(page, 49, 900)
+    assert _slider_value(page, 48) == "600"  # held from frame 1
+    turned = wait_for_change(page, first)
+    page.locator("#frame-label").scroll_into_view_if_needed()
+    docs_screenshot(page, "timeline-sliders")
+    # moving a slider edits from the shown values (back to the sliders' frame) ...
+    thumb = page.locator(".v-slider:has(#fap-slider-49) .v-slider-thumb")
+    thumb.focus()
+    thumb.press("Home")
+    _wait_for_slider(page, 49, -1860)
+    wait_for_change(page, turned)
+    assert _slider_value(page, 48) == "600"
+    # ... and stepping shows the timeline's frame again, sliders included
+    page.locator("#step-forward").click()
+    _wait_for_slider(page, 49, 900)
+    page.locator("#reset-faps").click()
+    _wait_for_slider(page, 48, 0)
 
 
 def test_malformed_fap_shows_an_error_and_keeps_the_timeline(page, tmp_path):

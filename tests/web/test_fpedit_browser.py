@@ -1,7 +1,7 @@
 """Feature-point editing in a real browser: move a point with a click, see the constraint
 report change, undo, save the points and read the file back.
 
-The ``page`` fixture is conftest.py's; the waiting helpers are those of ``test_browser.py``.
+The ``page`` fixture is conftest.py's; the waiting helpers are browsing.py's.
 """
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from __future__ import annotations
 import re
 from urllib.parse import urljoin
 
-from test_browser import docs_screenshot, view_image, wait_for_change
+from browsing import docs_screenshot, view_image, wait_for_change
 
 from workbench.datasets import resolve_model
 from workbench.io.points import parse_points

@@ -1,7 +1,8 @@
 """Model import in a real browser: upload a mesh with its points, read the clean-up card,
 click Clean; a bad upload shows its error; a model without points still shows.
 
-The page fixture and the waiting helpers are those of ``test_browser.py``.
+The ``page`` fixture is conftest.py's; the waiting helpers are browsing.py's, the
+defective model uploads.py's.
 """
 
 from __future__ import annotations
@@ -9,8 +10,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from test_browser import docs_screenshot, view_image, wait_for_change, wait_for_picture
-from test_import import defective, upload_files
+from browsing import docs_screenshot, view_image, wait_for_change, wait_for_picture
+from uploads import defective, upload_files
 
 from workbench.datasets import resolve_model
 

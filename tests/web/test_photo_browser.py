@@ -3,10 +3,12 @@
 Photos of generic-b with their exact sidecars (``render_photo``) are uploaded
 to a server on generic-a; a marker is dragged with the mouse (down / move /
 up on the SVG overlay) and its pixel coordinates must change by the drag
-converted to image pixels; Calibrate must show the report and the before /
-after renders; Save must offer the files; Use must make the calibrated model
+converted to image pixels; deleted and added back with a click, it must come
+back at the clicked pixel; Calibrate must show the report and the before /
+after renders; Save must refuse a missing directory and then write into the
+typed one and offer the files; Use must make the calibrated model
 the page's model. Waits are on the page, never fixed sleeps (see
-test_browser.py); skipped without Chromium (conftest.py).
+browsing.py); skipped without Chromium (conftest.py).
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import re
 from urllib.parse import urljoin
 
 import pytest
-from test_browser import (
+from browsing import (
     PAGE_TIMEOUT_MS,
     docs_screenshot,
     view_image,
@@ -114,7 +116,39 @@ def test_dragging_a_marker_moves_the_point(page, photo_files):
     docs_screenshot(page, "photo-points")
 
 
-def test_calibrate_shows_the_report_and_save_offers_the_files(page):
+def test_a_point_is_deleted_and_added_back_with_a_click(page, photo_files):
+    """Delete the selected (dragged) point, then add it back where it was: choose its id
+    under *add a point* and click on the photo; the click's image pixels become the point."""
+    marker = page.locator(f"#photo-front-pt-{DRAGGED.replace('.', '_')}")
+    svg = page.locator("#photo-front-svg")
+    x, y = _centre(marker.bounding_box())
+    box = svg.bounding_box()
+    rx, ry = x - box["x"], y - box["y"]  # the hint line below moves the photo down
+    u0, v0 = _selected_uv(page, "front")
+    n = page.locator("#photo-front-svg circle[id^='photo-front-pt-']").count()
+    page.locator("#photo-front-delete").click()
+    marker.wait_for(state="detached")
+    assert page.locator("#photo-front-svg circle[id^='photo-front-pt-']").count() == n - 1
+    field = page.locator(".v-autocomplete:has(#photo-front-add) input")
+    field.click()
+    field.press_sequentially(DRAGGED)
+    page.locator(".v-overlay--active .v-list-item",
+                 has_text=re.compile(rf"^\s*{re.escape(DRAGGED)}\s*$")).first.click()
+    page.locator("#photo-front-add-hint", has_text=f"place {DRAGGED}").wait_for()
+    page.wait_for_function("!document.querySelector('.v-menu.v-overlay--active')")
+    docs_screenshot(page, "photo-add")
+    box = svg.bounding_box()
+    page.mouse.click(box["x"] + rx, box["y"] + ry)
+    marker.wait_for()
+    page.locator("#photo-front-selected", has_text=f"selected {DRAGGED} (front)").wait_for()
+    assert page.locator("#photo-front-svg circle[id^='photo-front-pt-']").count() == n
+    per_px = 600 / box["width"]
+    u, v = _selected_uv(page, "front")
+    assert (u, v) == pytest.approx((u0, v0), abs=1.5 * per_px)
+    page.locator("#photo-front-add-hint").wait_for(state="detached")  # placed: mode ends
+
+
+def test_calibrate_shows_the_report_and_save_offers_the_files(page, tmp_path):
     page.locator("#photo-calibrate").click()
     report = page.locator("#photo-report")
     report.wait_for(timeout=CALIBRATE_TIMEOUT_MS)
@@ -128,14 +162,23 @@ def test_calibrate_shows_the_report_and_save_offers_the_files(page):
     # the calibrated model's outline is drawn over both photos
     assert page.locator("#photo-front-svg path").nth(1).get_attribute("d")
     docs_screenshot(page, "photo-calibrated")
+    # a directory that does not exist is refused in the panel, and nothing is written
+    missing = tmp_path / "missing"
+    page.locator("#photo-save-dir").fill(str(missing))
+    page.locator("#photo-save").click()
+    page.locator("#photo-error", has_text=f"{missing}: no such directory").wait_for()
+    assert not missing.exists() and not page.locator("#photo-saved").is_visible()
+    page.locator("#photo-save-dir").fill(str(tmp_path))
     page.locator("#photo-save").click()
     links = page.locator("#photo-saved a.photo-download")
     links.first.wait_for()
     names = links.all_inner_texts()
     assert "generic-a-photocal.wrl" in names and "generic-a-photocal-front.json" in names
+    assert page.locator("#photo-saved-dir").inner_text().startswith(f"saved in {tmp_path} ")
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(names)
     wrl = links.filter(has_text="generic-a-photocal.wrl")
     response = page.request.get(urljoin(page.url, wrl.get_attribute("href")))
-    assert response.ok and response.body().startswith(b"#VRML V2.0")
+    assert response.ok and response.body() == (tmp_path / "generic-a-photocal.wrl").read_bytes()
 
 
 def test_use_makes_the_calibrated_model_the_pages_model(page):

@@ -15,6 +15,7 @@ from __future__ import annotations
 import dataclasses
 import io
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,6 +24,7 @@ from hypothesis import strategies as st
 
 from workbench.app.photocal import (
     PhotoCalibration,
+    check_output_dir,
     default_camera,
     facing_points,
     outline_path,
@@ -92,6 +94,7 @@ def test_calibration_from_generic_b_photos_recovers_its_points(models, photos, t
                                            pc.photos[view].points[i], atol=1e-6)
 
     # Save: the model, the photos and sidecars that read back, the report
+    (tmp_path / "out").mkdir()
     written = pc.save(tmp_path / "out")
     names = sorted(p.name for p in written)
     assert names == sorted(["generic-a-photocal.wrl", "generic-a-photocal.fp.json",
@@ -314,3 +317,92 @@ def test_silhouette_edges_are_the_brute_force_ones(direction, open_mesh):
         d = np.array(direction) / np.linalg.norm(direction)
         E = np.array(sorted(got))
         assert np.abs(V[E.reshape(-1)] @ d).max() < 0.25
+
+
+@settings(max_examples=15, deadline=None)
+@given(du=st.floats(-30, 30), dv=st.floats(-30, 30))
+def test_deleting_and_adding_a_point_moves_its_target(models, with_sidecars, du, dv):
+    """Deleting a front point takes the front view out of its target (the other front+side
+    targets stay exactly); adding it back at its pixel gives the target back; adding it
+    (du, dv) px away moves the target as a drag does (du / s in x, -dv / (2 s) in y)."""
+    a = models[0]
+    pc = _copy(with_sidecars)
+    before, rep = pc.targets(a)
+    fp = min((i for i, src in rep.source.items() if src == "front+side"), key=fp_sort_key)
+    u, v = pc.photos["front"].points[fp]
+    pc.delete_point("front", fp)
+    assert fp not in pc.photos["front"].points
+    assert fp in pc.overlay("front", a)["addable"]
+    gone, rep_gone = pc.targets(a)
+    assert rep_gone.source.get(fp) != "front+side"
+    for i, src in rep.source.items():
+        if src == "front+side" and i != fp:
+            np.testing.assert_allclose(gone[i], before[i], atol=1e-12 * a.size)
+    assert pc.add_point("front", fp, u, v, a) == (u, v)
+    back, rep_back = pc.targets(a)
+    assert rep_back.source[fp] == "front+side"
+    np.testing.assert_allclose(back[fp], before[fp], atol=1e-12 * a.size)
+    pc.delete_point("front", fp)
+    pc.add_point("front", fp, u + du, v + dv, a)
+    moved, _ = pc.targets(a)
+    s = pc.photos["front"].camera.scale
+    np.testing.assert_allclose(moved[fp] - before[fp], [du / s, -dv / (2 * s), 0.0],
+                               atol=1e-9 * a.size)
+
+
+def test_a_point_the_default_start_lacks_can_be_added_and_calibrated(models, photos):
+    a = models[0]
+    pc = _loaded(photos, a, sidecars=False)
+    front = pc.photos["front"]
+    addable = pc.overlay("front", a)["addable"]
+    assert addable == sorted(set(a.feature_points) - set(front.points), key=fp_sort_key)
+    assert addable  # the default front start lacks the points that face away
+    fp = addable[0]
+    w, h = front.size
+    assert pc.add_point("front", fp, w + 10, -5, a) == (float(w), 0.0)  # kept on the photo
+    assert fp not in pc.overlay("front", a)["addable"]
+    assert {"id": fp, "u": float(w), "v": 0.0} in pc.overlay("front", a)["points"]
+    # refusals name the point and leave the points as they were
+    points = dict(front.points)
+    with pytest.raises(WorkbenchError, match="already: drag it"):
+        pc.add_point("front", fp, 1, 1, a)
+    with pytest.raises(WorkbenchError, match=r"generic-a has no feature point '2\.99'"):
+        pc.add_point("front", "2.99", 1, 1, a)
+    with pytest.raises(WorkbenchError, match="must be finite"):
+        pc.add_point("side", fp if fp not in pc.photos["side"].points else addable[-1],
+                     float("nan"), 1, a)
+    with pytest.raises(WorkbenchError, match="has no point 2.99"):
+        pc.delete_point("front", "2.99")
+    assert pc.photos["front"].points == points
+    # the calibration takes the added point, and an edit after it makes it stale
+    pc.calibrate(a)
+    assert pc.result.photos["front"].points[fp] == (float(w), 0.0)
+    assert not pc.stale
+    pc.delete_point("front", fp)
+    assert pc.stale
+
+
+def test_save_refuses_a_missing_or_unwritable_directory_and_writes_nothing(
+        models, with_sidecars, tmp_path, monkeypatch):
+    pc = _copy(with_sidecars)
+    pc.calibrate(models[0])
+    missing = tmp_path / "missing"
+    with pytest.raises(WorkbenchError, match="no such directory"):
+        pc.save(missing)
+    assert not missing.exists()
+    a_file = tmp_path / "a-file"
+    a_file.write_text("x")
+    with pytest.raises(WorkbenchError, match="not a directory"):
+        pc.save(a_file)
+    with pytest.raises(WorkbenchError, match="give the directory"):
+        check_output_dir("  ")
+    if Path("/proc").is_dir():  # not writable, not even for root
+        with pytest.raises(WorkbenchError, match="^/proc: cannot write there"):
+            check_output_dir("/proc")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a-file"]
+    # a relative path is taken from the working directory
+    (tmp_path / "out").mkdir()
+    monkeypatch.chdir(tmp_path)
+    assert check_output_dir("out") == tmp_path / "out"
+    written = pc.save("out")
+    assert all(p.parent == tmp_path / "out" for p in written) and len(written) == 7

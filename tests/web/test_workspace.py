@@ -7,9 +7,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from workbench import mpeg4
 from workbench.app.workspace import Workspace
 from workbench.errors import ParseError, WorkbenchError
-from workbench.fap import FapStream, frame_from_values
+from workbench.fap import ExpressionParam, FapStream, VisemeParam, frame_from_values
 from workbench.fapfile import write_fap
 from workbench.plugin import PluginParamError
 from workbench.render import read_png
@@ -49,6 +50,47 @@ def test_malformed_upload_names_the_file_and_keeps_the_timeline(ws, tmp_path):
     with pytest.raises(WorkbenchError, match="empty"):
         ws.load_fap("empty.fap", b"")
     assert ws.timeline is good
+
+
+#: FAPs the held-value test draws from: jaw, lips, head rotation (FAPU / AU).
+_HELD_FAPS = (3, 4, 5, 48, 49)
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.lists(st.dictionaries(st.sampled_from(_HELD_FAPS), st.integers(-300, 300),
+                                max_size=3), min_size=1, max_size=5),
+       st.data())
+def test_sliders_show_the_held_values_of_the_current_frame(ws, tmp_path_factory, sent, data):
+    from workbench.app.server import fap_controls
+
+    tmp = tmp_path_factory.mktemp("held")
+    frames = [frame_from_values(d, number=k) for k, d in enumerate(sent)]
+    ws.load_fap("held.fap", _fap_bytes(tmp, frames))
+    k = data.draw(st.integers(0, len(sent) - 1))
+    ws.set_frame(k)
+    # oracle: each FAP's last value sent up to frame k, by hand
+    held: dict[int, float] = {}
+    for d in sent[:k + 1]:
+        held.update({n: float(v) for n, v in d.items()})
+    faps, vis, expr = ws.shown_faps()
+    assert faps == {n: v for n, v in held.items() if v != 0}
+    assert vis is None and expr is None
+    values, *_ = fap_controls(faps, vis, expr, (None, 0, 17, 0, 5))
+    assert all(values[n] == held.get(n, 0.0) for n in values)
+    assert fap_controls(faps, vis, expr, (None, 0, 17, 0, 5))[1:] == (0, 17, 0, 5)
+    # the sliders' own values once a slider is moved
+    ws.set_faps({3: 40.0})
+    assert ws.shown_faps() == ({3: 40.0}, None, None)
+    ws.reset_faps()
+
+
+def test_fap_controls_show_the_first_viseme_and_expression():
+    from workbench.app.server import fap_controls
+
+    out = fap_controls({}, VisemeParam(4, 2, 30), ExpressionParam(3, 50, 1, 9),
+                       (None, 0, 63, 0, 63))
+    assert out[1:] == (4, 30, 3, 50)
+    assert set(out[0]) == {f.number for f in mpeg4.faps() if f.number >= 3}
 
 
 def test_slider_faps_leave_the_timeline_and_reset_is_neutral(ws):

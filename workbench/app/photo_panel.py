@@ -9,15 +9,18 @@ projected feature points (the misfit), the calibrated model's outline after a
 calibration, and one marker per 2D point. A marker is dragged with the mouse:
 the browser moves it locally while the button is down and sends the final
 position on release (one server round trip per drag); a click on a marker
-selects it and shows its id and pixel coordinates.
+selects it and shows its id and pixel coordinates (and a *delete* button). A
+point the photo lacks is added by choosing its id in *add a point* (the
+model's feature points the photo does not have) and clicking on the photo.
 
 *Calibrate* runs :func:`workbench.app.photocal.run_calibration` in a worker
 thread (the page stays live and shows its progress), then renders the model
 before and after on the server (VTK stays on the event-loop thread). *Save*
-writes the files into a directory the server serves, listed as download
-links; *Use* offers the calibrated model in the page's model list
-(:meth:`Workspace.add_model`) and chooses it there, so the page's own model
-handler makes it the primary model.
+writes the files into the directory typed above it (by default one the server
+serves; a directory that does not exist or is not writable is refused before
+anything is written), listed as download links; *Use* offers the calibrated
+model in the page's model list (:meth:`Workspace.add_model`) and chooses it
+there, so the page's own model handler makes it the primary model.
 """
 
 from __future__ import annotations
@@ -30,7 +33,13 @@ from typing import Any
 
 from ..errors import WorkbenchError
 from ..render import render_model
-from .photocal import VIEWS, CalibrationResult, PhotoCalibration, run_calibration
+from .photocal import (
+    VIEWS,
+    CalibrationResult,
+    PhotoCalibration,
+    check_output_dir,
+    run_calibration,
+)
 
 #: Pixel size of each before / after render.
 RENDER_SIZE = (320, 320)
@@ -94,7 +103,10 @@ def _drag_js(view: str) -> dict[str, str]:
             f"{at}.v = {coord('v', 'h', '$event.clientY', 'top', 'height')})")
     release = (f"{dragging} && trigger('photocal_move', ['{view}', photo_drag.id, {at}.u, "
                f"{at}.v]); photo_drag = null")
-    return {"move": move, "release": release}
+    add = (f"{ph}_add && trigger('photocal_add', ['{view}', {ph}_add, "
+           f"{coord('u', 'w', '$event.clientX', 'left', 'width')}, "
+           f"{coord('v', 'h', '$event.clientY', 'top', 'height')}])")
+    return {"move": move, "release": release, "add": add}
 
 
 def _build_photo(v3, html, element, view: str) -> None:
@@ -115,6 +127,12 @@ def _build_photo(v3, html, element, view: str) -> None:
         html.Span(caption.replace("P.", f"{ph}."))
         v3.VBtn("reset points", size="x-small", variant="text", classes="ml-1",
                 click=f"trigger('photocal_reset', ['{view}'])", id=f"photo-{view}-reset")
+    with html.Div(v_if=ph, classes="d-flex align-center"):
+        v3.VAutocomplete(label="add a point", v_model=(f"{ph}_add", None),
+                         items=(f"{ph}.addable",), clearable=True, density="compact",
+                         hide_details=True, id=f"photo-{view}-add", classes="mb-1")
+    html.Div("click on the photo to place {{ " + f"{ph}_add" + " }}", v_if=f"{ph} && {ph}_add",
+             classes="text-caption", id=f"photo-{view}-add-hint")
     js = _drag_js(view)
     with html.Div(v_if=ph, style="position: relative; width: 100%; user-select: none;",
                   id=f"photo-{view}"):
@@ -126,17 +144,20 @@ def _build_photo(v3, html, element, view: str) -> None:
                 f'@mousemove="{js["move"]}"',
                 f'@mouseup="{js["release"]}"',
                 f'@mouseleave="{js["release"]}"',
+                f'@click.self="{js["add"]}"',
                 f'id="photo-{view}-svg"',
                 'style="position: absolute; left: 0; top: 0; width: 100%; height: 100%; '
                 'cursor: crosshair;"']):
             element("path", raw_attrs=[f':d="{ph}.outline"', 'fill="none"', 'stroke="#1565c0"',
                                        'stroke-width="1.2"', 'vector-effect="non-scaling-stroke"',
-                                       'opacity="0.8"'])
+                                       'opacity="0.8"', 'pointer-events="none"'])
             element("path", raw_attrs=[f':d="{ph}.calibrated"', 'fill="none"',
                                        'stroke="#2e7d32"', 'stroke-width="1.2"',
-                                       'vector-effect="non-scaling-stroke"'])
+                                       'vector-effect="non-scaling-stroke"',
+                                       'pointer-events="none"'])
             element("path", raw_attrs=[f':d="{ph}.misfit"', 'fill="none"', 'stroke="#ef6c00"',
-                                       'stroke-width="1.5"', 'vector-effect="non-scaling-stroke"'])
+                                       'stroke-width="1.5"', 'vector-effect="non-scaling-stroke"',
+                                       'pointer-events="none"'])
             element("circle", raw_attrs=[
                 f'v-for="p in {ph}.model"', ':key="\'m\' + p.id"', ':cx="p.u"', ':cy="p.v"',
                 f':r="{ph}.r * 0.45"', 'fill="#1565c0"', 'style="pointer-events: none;"'])
@@ -155,8 +176,12 @@ def _build_photo(v3, html, element, view: str) -> None:
                 f':x="{sel}.u + 1.6 * {ph}.r"', f':y="{sel}.v - 1.6 * {ph}.r"',
                 f':font-size="3 * {ph}.r"', 'fill="#d50000"', 'stroke="white"',
                 'stroke-width="0.6"', 'font-weight="bold"', 'style="pointer-events: none;"'])
-    html.Div("{{ photo_sel_info }}", v_if=f"photo_sel && photo_sel.view === '{view}'",
-             classes="text-body-2 mt-1", id=f"photo-{view}-selected")
+    with html.Div(v_if=f"photo_sel && photo_sel.view === '{view}'",
+                  classes="d-flex align-center mt-1"):
+        html.Span("{{ photo_sel_info }}", classes="text-body-2", id=f"photo-{view}-selected")
+        v3.VBtn("delete", size="x-small", variant="text", color="error", classes="ml-1",
+                prepend_icon="mdi-delete", id=f"photo-{view}-delete",
+                click=f"trigger('photocal_delete', ['{view}', photo_sel.id])")
 
 
 def _build_results(v3, html, ctrl) -> None:
@@ -166,6 +191,9 @@ def _build_results(v3, html, ctrl) -> None:
         v3.VBtn("Calibrate", click=ctrl.photocal_calibrate, color="primary",
                 loading=("photo_busy",), disabled=("!photo_front || !photo_side",),
                 id="photo-calibrate", classes="mr-2 mb-1")
+        v3.VTextField(label="save into (a directory on the server)",
+                      v_model=("photo_save_dir",), density="compact", hide_details=True,
+                      id="photo-save-dir", classes="mb-1", style="min-width: 100%;")
         v3.VBtn("Save", click=ctrl.photocal_save, variant="tonal",
                 disabled=("!photo_report.length || photo_stale || photo_busy",),
                 id="photo-save", classes="mr-2 mb-1")
@@ -192,7 +220,8 @@ def _build_results(v3, html, ctrl) -> None:
                          classes="photo-render")
                 html.Figcaption("{{ r.title }}", classes="text-caption")
     with html.Div(v_if="photo_saved.length", classes="mt-2", id="photo-saved"):
-        html.Div("saved in {{ photo_saved_dir }} on the server:", classes="text-caption")
+        html.Div("saved in {{ photo_saved_dir }} on the server:", classes="text-caption",
+                 id="photo-saved-dir")
         with html.Div(classes="d-flex flex-column"):
             html.A("{{ f.name }}", v_for="f in photo_saved", key="f.url", href=("f.url",),
                    download=("f.name",), classes="photo-download text-caption")
@@ -231,7 +260,8 @@ def build_photo_panel(server, ws) -> PhotoCalibration:
     server.enable_module({"serve": {SERVE_KEY: str(out_dir)}})
     serial = itertools.count(1)
     urls: dict[str, str] = {}
-    saved: dict[str, Any] = {"result": None, "model": None}  # Save once per calibration
+    # Save once per calibration and directory
+    saved: dict[str, Any] = {"result": None, "model": None, "dir": None}
 
     state.photo_open = False
     state.photo_error = ""
@@ -246,8 +276,10 @@ def build_photo_panel(server, ws) -> PhotoCalibration:
     state.photo_renders = []
     state.photo_saved = []
     state.photo_saved_dir = ""
+    state.photo_save_dir = str(out_dir)
     for view in VIEWS:
         state[f"photo_{view}"] = None
+        state[f"photo_{view}_add"] = None
 
     def panel_fail(exc: Exception) -> None:
         state.photo_error = _message(exc)
@@ -321,6 +353,29 @@ def build_photo_panel(server, ws) -> PhotoCalibration:
         show_selection(view, fp_id)
         refresh(view)
 
+    @server.trigger("photocal_add")
+    def on_add(view, fp_id, u, v):
+        try:
+            pc.add_point(view, fp_id, u, v, ws.model)
+        except Exception as exc:
+            panel_fail(exc)
+            return
+        state.photo_error = ""
+        state[f"photo_{view}_add"] = None
+        show_selection(view, fp_id)
+        refresh(view)
+
+    @server.trigger("photocal_delete")
+    def on_delete(view, fp_id):
+        try:
+            pc.delete_point(view, fp_id)
+        except Exception as exc:
+            panel_fail(exc)
+            return
+        state.photo_error = ""
+        state.photo_sel = None
+        refresh(view)
+
     @server.trigger("photocal_reset")
     def on_reset(view):
         try:
@@ -387,20 +442,35 @@ def build_photo_panel(server, ws) -> PhotoCalibration:
         asyncio.ensure_future(calibrate_async(front, side, ws.model))
 
     def save_files() -> Path | None:
-        """Write the files once per calibration; returns the calibrated model's path."""
-        if pc.result is not None and saved["result"] is pc.result and not pc.stale:
-            return saved["model"]
-        sub = f"saved-{next(serial)}"
+        """Write the files once per calibration and directory; returns the model's path.
+
+        Into the typed directory (checked first: nothing is written when it is
+        refused); the default is a fresh subdirectory of the served one, and
+        for any other directory a copy goes there too, for the download links.
+        """
         try:
-            written = pc.save(out_dir / sub)
+            target = check_output_dir(state.photo_save_dir)
         except Exception as exc:
             panel_fail(exc)
             return None
-        saved["result"], saved["model"] = pc.result, written[0]
+        if (pc.result is not None and saved["result"] is pc.result and not pc.stale
+                and saved["dir"] == target):
+            return saved["model"]
+        sub = f"saved-{next(serial)}"
+        served = out_dir / sub
+        try:
+            pc.check_saveable()  # before anything is written
+            served.mkdir()
+            copies = pc.save(served)
+            written = copies if target == out_dir else pc.save(target)
+        except Exception as exc:
+            panel_fail(exc)
+            return None
+        saved.update(result=pc.result, model=written[0], dir=target)
         state.photo_error = ""
-        state.photo_saved_dir = str(out_dir / sub)
+        state.photo_saved_dir = str(written[0].parent)
         state.photo_saved = [{"name": p.name, "url": f"/{SERVE_KEY}/{sub}/{p.name}"}
-                             for p in written]
+                             for p in copies]
         return written[0]
 
     def save() -> None:  # a trigger's result goes to the browser: return nothing

@@ -221,6 +221,43 @@ def outline_path(model: FaceModel, camera: OrthoCamera,
     return " ".join(f"M{a:.1f} {b:.1f}L{c:.1f} {d:.1f}" for a, b, c, d in S)
 
 
+def check_output_dir(path: str | Path) -> Path:
+    """The directory files are saved into, checked before anything is written.
+
+    Parameters
+    ----------
+    path
+        A directory on the server; ``~`` is expanded, a relative path is
+        taken from the working directory.
+
+    Returns
+    -------
+    Path
+        The absolute directory.
+
+    Raises
+    ------
+    WorkbenchError
+        Empty, missing, not a directory, or not writable (tried by creating
+        and removing a temporary file there, which also tells for root and
+        for read-only file systems).
+    """
+    text = str(path).strip()
+    if not text:
+        raise WorkbenchError("give the directory to save into")
+    d = Path(text).expanduser().absolute()
+    if not d.exists():
+        raise WorkbenchError(f"{d}: no such directory (create it first)")
+    if not d.is_dir():
+        raise WorkbenchError(f"{d}: not a directory")
+    try:
+        with tempfile.TemporaryFile(dir=d):
+            pass
+    except OSError as exc:
+        raise WorkbenchError(f"{d}: cannot write there ({exc.strerror or exc})") from None
+    return d
+
+
 @dataclass
 class Photo:
     """One loaded photo: the image as uploaded and its 2D feature points (pixels).
@@ -406,6 +443,37 @@ class PhotoCalibration:
         photo = self._photo(view)
         if fp_id not in photo.points:
             raise WorkbenchError(f"the {view} photo has no point {fp_id}")
+        new = self._pixel(photo, fp_id, u, v)
+        photo.points[fp_id] = new
+        self._changed()
+        return new
+
+    def add_point(self, view: str, fp_id: str, u: float, v: float,
+                  model: FaceModel) -> tuple[float, float]:
+        """Add feature point ``fp_id`` of ``model`` to a photo at pixel ``(u, v)`` (kept inside
+        the image); returns it. The photo must not have the point yet (drag it instead)."""
+        photo = self._photo(view)
+        if fp_id not in model.feature_points:
+            raise WorkbenchError(f"{model.name} has no feature point {fp_id!r} to add")
+        if fp_id in photo.points:
+            raise WorkbenchError(f"the {view} photo has point {fp_id} already: drag it")
+        uv = self._pixel(photo, fp_id, u, v)
+        photo.points[fp_id] = uv
+        self._changed()
+        return uv
+
+    def delete_point(self, view: str, fp_id: str) -> None:
+        """Remove point ``fp_id`` from a photo (its target then comes from the other view,
+        a mirror partner or the prior, or it has none)."""
+        photo = self._photo(view)
+        if fp_id not in photo.points:
+            raise WorkbenchError(f"the {view} photo has no point {fp_id}")
+        del photo.points[fp_id]
+        self._changed()
+
+    @staticmethod
+    def _pixel(photo: Photo, fp_id: str, u: float, v: float) -> tuple[float, float]:
+        """``(u, v)`` as finite floats clamped to the image (pixels)."""
         try:
             uv = np.array([float(u), float(v)])
         except (TypeError, ValueError):
@@ -413,10 +481,7 @@ class PhotoCalibration:
         if not np.isfinite(uv).all():
             raise WorkbenchError(f"point {fp_id}: pixel coordinates must be finite")
         w, h = photo.size
-        new = (float(np.clip(uv[0], 0.0, w)), float(np.clip(uv[1], 0.0, h)))
-        photo.points[fp_id] = new
-        self._changed()
-        return new
+        return float(np.clip(uv[0], 0.0, w)), float(np.clip(uv[1], 0.0, h))
 
     # -- calibration ---------------------------------------------------------
     def snapshot(self) -> tuple[PhotoPoints, PhotoPoints]:
@@ -473,7 +538,7 @@ class PhotoCalibration:
         the model's outline (:func:`outline_path`); ``calibrated``: the
         calibrated model's outline with the camera the calibration used
         (empty before a calibration); ``max_misfit``: the longest misfit in
-        pixels.
+        pixels; ``addable``: the model's feature points the photo lacks.
         """
         photo = self._photo(view)
         cam, how = self.overlay_camera(view, model)
@@ -501,9 +566,18 @@ class PhotoCalibration:
             "outline": outline_path(model, cam),
             "calibrated": calibrated,
             "camera": how,
+            "addable": sorted((i for i in model.feature_points if i not in photo.points),
+                              key=fp_sort_key),
         }
 
     # -- output --------------------------------------------------------------
+    def check_saveable(self) -> None:
+        """Raise :class:`WorkbenchError` unless there is a calibration of the current points."""
+        if self.result is None:
+            raise WorkbenchError("nothing to save: calibrate first")
+        if self.stale:
+            raise WorkbenchError("the points changed since the last calibration: calibrate again")
+
     def save(self, directory: str | Path, stem: str | None = None) -> list[Path]:
         """Write the calibrated model, the photos, their sidecars and the report.
 
@@ -518,18 +592,16 @@ class PhotoCalibration:
         Raises
         ------
         WorkbenchError
-            No calibration yet, or the points changed since it.
+            No calibration yet, the points changed since it, or ``directory``
+            is not a writable directory (:func:`check_output_dir`; nothing is
+            written then).
         """
         from ..io import save_model
 
-        if self.result is None:
-            raise WorkbenchError("nothing to save: calibrate first")
-        if self.stale:
-            raise WorkbenchError("the points changed since the last calibration: calibrate again")
+        self.check_saveable()
         res = self.result
         stem = stem or f"{res.prior.name}-photocal"
-        directory = Path(directory)
-        directory.mkdir(parents=True, exist_ok=True)
+        directory = check_output_dir(directory)
         written = save_model(res.model, directory / f"{stem}.wrl")
         for view in VIEWS:
             photo = self.photos[view]

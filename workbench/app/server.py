@@ -18,6 +18,7 @@ import os
 import re
 import tempfile
 import time
+from collections.abc import Mapping
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -51,6 +52,41 @@ def fap_key(number: int) -> str:
 def _fap_label(f) -> str:
     unit = "AU" if f.is_rotation else f.units
     return f"{f.number} {f.name} ({unit})"
+
+
+def fap_controls(
+    faps: Mapping[int, float],
+    viseme: VisemeParam | None,
+    expression: ExpressionParam | None,
+    now: tuple,
+) -> tuple[dict[int, float], int, int, int, int]:
+    """What the page's FAP controls show for a frame's values.
+
+    Parameters
+    ----------
+    faps
+        Low-level FAP values by number (FAPU, AU for rotations), zeros dropped.
+    viseme, expression
+        The FAP 1 / FAP 2 records or ``None``.
+    now
+        The controls' current ``(values, viseme, blend, expression, intensity)``:
+        the blend (intensity) is kept when no viseme (expression) is shown, since
+        it then means nothing.
+
+    Returns
+    -------
+    (values, viseme, blend, expression, intensity)
+        Every low-level slider's value (0 when not set), FAP 1's first viseme
+        and its blend, FAP 2's first expression and its intensity (the page
+        shows only those).
+    """
+    values = {f.number: float(faps.get(f.number, 0.0))
+              for f in mpeg4.faps() if f.number >= FIRST_LOW_LEVEL}
+    vis = viseme.select1 if viseme is not None else 0
+    blend = viseme.blend if vis else int(now[2] or 0)
+    expr = expression.select1 if expression is not None else 0
+    intensity = expression.intensity1 if expr else int(now[4] or 0)
+    return values, int(vis), int(blend), int(expr), int(intensity)
 
 
 def _build_param_widget(v3, plugin_name: str, p: Param) -> None:
@@ -334,8 +370,22 @@ def make_app(model_spec: str | None = None, port: int = 0, host: str = "127.0.0.
         push()
         return True
 
+    def _controls_show_current_frame() -> bool:
+        """Whether the FAP controls show the frame on screen (e.g. the timeline's, which
+        _show_frame put there): then a change of them is no edit."""
+        values = {f.number: float(state[fap_key(f.number)] or 0) for f in low_faps}
+        shown = (values, int(state.viseme or 0), int(state.viseme_blend or 0),
+                 int(state.expression or 0), int(state.expression_intensity or 0))
+        return fap_controls(*ws.shown_faps(), shown) == shown
+
+    def on_fap_controls(**_):
+        # the timeline moving the sliders must not switch the page back to the sliders
+        if _controls_show_current_frame() and not pending["faps"]:
+            return
+        _apply_faps()
+
     state.change("viseme", "viseme_blend", "expression", "expression_intensity",
-                 *[fap_key(f.number) for f in low_faps])(_apply_faps)
+                 *[fap_key(f.number) for f in low_faps])(on_fap_controls)
 
     def reset_faps():
         with state:
@@ -368,6 +418,15 @@ def make_app(model_spec: str | None = None, port: int = 0, host: str = "127.0.0.
         state.frame_index = ws.frame_index
         state.frame_number = ws.timeline.frames[ws.frame_index].number
         push()
+        # the sliders show the frame's held values (on_fap_controls sees no edit in that)
+        now = (None, state.viseme, state.viseme_blend, state.expression,
+               state.expression_intensity)
+        values, vis, blend, expr, intensity = fap_controls(*ws.shown_faps(), now)
+        for n, v in values.items():
+            if float(state[fap_key(n)] or 0) != v:
+                state[fap_key(n)] = v
+        state.viseme, state.viseme_blend = vis, blend
+        state.expression, state.expression_intensity = expr, intensity
 
     @state.change("frame_index")
     def on_scrub(frame_index, **_):

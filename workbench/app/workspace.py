@@ -471,6 +471,25 @@ class Workspace:
         """Back to the neutral face (the timeline, if any, stays loaded)."""
         self.set_faps({})
 
+    def shown_faps(self) -> tuple[dict[int, float], VisemeParam | None, ExpressionParam | None]:
+        """The FAP values the page's sliders show: the current frame's.
+
+        While the timeline is shown, its current held frame (every FAP the file
+        sent so far, at its last value); otherwise the sliders' own values.
+
+        Returns
+        -------
+        (faps, viseme, expression)
+            Low-level values by FAP number (FAPU, AU for rotations; zeros
+            dropped) and the FAP 1 / FAP 2 records (``None`` when not set).
+        """
+        if not self.use_timeline or self.timeline is None:
+            return dict(self.faps), self.viseme, self.expression
+        frame = self.timeline.frames[self.frame_index]
+        faps = {int(k): float(frame.values[k]) for k in np.flatnonzero(frame.mask)
+                if k >= FIRST_LOW_LEVEL and frame.values[k] != 0.0}
+        return faps, frame.viseme, frame.expression
+
     @staticmethod
     def _slider_frame(faps, viseme, expression) -> FapFrame | None:
         if not faps and viseme is None and expression is None:

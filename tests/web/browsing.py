@@ -1,0 +1,120 @@
+"""Helpers the browser tests share: opening the workbench and waiting on the page.
+
+Every wait is on the page itself: the picture is compared before and after an
+action by polling screenshots of the view until it changes (or a generous
+timeout fails the test), and texts are awaited with Playwright's auto-waiting
+locators. Never a fixed sleep. Imported by bare name (``from browsing import
+...``): pytest puts this folder on ``sys.path`` for its test modules and its
+conftest.py.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[2]
+
+#: Waits on the page (a render round trip on a loaded 2-core machine).
+PAGE_TIMEOUT_MS = 30_000
+
+
+def workbench_page(browser, url: str):
+    """Generator behind the ``page`` fixtures: a fresh page on the workbench at ``url`` in a
+    new browser context, with the first picture drawn; the context closes afterwards."""
+    context = browser.new_context(viewport={"width": 1280, "height": 800}, accept_downloads=True)
+    pg = context.new_page()
+    pg.set_default_timeout(PAGE_TIMEOUT_MS)
+    goto_workbench(pg, url)
+    wait_for_picture(pg)
+    yield pg
+    context.close()
+
+
+def view_image(page) -> np.ndarray:
+    """The view as the browser shows it: (h, w, 3) uint8."""
+    from PIL import Image
+
+    # the overlays (messages, feature-point card) are hidden: only the picture counts
+    png = page.locator("#view").screenshot(style=".wb-overlay { visibility: hidden; }")
+    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))
+
+
+def poll(page, condition, what: str, timeout_ms: int = PAGE_TIMEOUT_MS):
+    """Call ``condition()`` until it returns something other than ``None``; return that."""
+    deadline = time.monotonic() + timeout_ms / 1000
+    while True:
+        result = condition()
+        if result is not None:
+            return result
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout_ms} ms waiting for {what}")
+        page.wait_for_timeout(150)
+
+
+def goto_workbench(page, url: str) -> None:
+    """Open the workbench page, waiting while the server still counts the previous test's
+    browser as connected (it then answers with the "in use" page, status 503)."""
+    def admitted():
+        response = page.goto(url)
+        return True if response is not None and response.status != 503 else None
+
+    poll(page, admitted, "the workbench to be free (the previous browser to disconnect)")
+
+
+def wait_for_picture(page) -> np.ndarray:
+    """Wait until the view shows a rendered face (not the white loading canvas)."""
+    page.wait_for_selector("#view img", state="attached")
+
+    def drawn():
+        img = view_image(page)
+        coloured = (img.astype(int).sum(axis=2) < 600).mean()
+        return img if coloured > 0.05 else None
+
+    return poll(page, drawn, "the first rendered picture")
+
+
+def image_difference(a: np.ndarray, b: np.ndarray) -> float:
+    """Fraction of pixels that differ by more than a little (JPEG/PNG noise)."""
+    if a.shape != b.shape:
+        return 1.0
+    return float((np.abs(a.astype(int) - b.astype(int)).max(axis=2) > 24).mean())
+
+
+def wait_for_change(page, before: np.ndarray, min_fraction: float = 0.002) -> np.ndarray:
+    """Wait until the view differs from ``before`` in at least ``min_fraction`` of its pixels."""
+    def changed():
+        img = view_image(page)
+        return img if image_difference(img, before) >= min_fraction else None
+
+    return poll(page, changed, "the picture to change")
+
+
+def docs_screenshot(page, name: str) -> None:
+    """Save the page as docs/img/web-<name>.png when FACEWB_DOCS_SCREENSHOTS=1."""
+    if os.environ.get("FACEWB_DOCS_SCREENSHOTS") != "1":
+        return
+    from workbench.atomic import atomic_write
+
+    png = page.screenshot()
+    with atomic_write(REPO / "docs" / "img" / f"web-{name}.png", "wb", encoding=None) as fh:
+        fh.write(png)
+
+
+def choose(page, select_id: str, option_text: str) -> None:
+    """Pick an item of a v-select by the text of its option."""
+    page.locator(f".v-select:has(#{select_id}) .v-field").click()
+    page.locator(".v-overlay--active .v-list-item", has_text=option_text).first.click()
+
+
+def show_posed_model(page) -> np.ndarray:
+    """Make sure no plugin is shown (the tests share one server); returns the picture."""
+    before = view_image(page)
+    if "posed model" not in page.locator(".v-select:has(#plugin-select)").inner_text():
+        choose(page, "plugin-select", "posed model")
+        return wait_for_change(page, before)
+    return before
