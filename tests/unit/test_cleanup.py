@@ -6,11 +6,11 @@ import json
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
 
 # the face-like grid is shared with the topology tests (same folder, on sys.path)
-from test_topology import face_grid
+from grids import face_grid
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from workbench import topology as T
 from workbench.cleanup import OPENING_FEATURE_POINTS, STEPS, clean
