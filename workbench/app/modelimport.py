@@ -15,14 +15,17 @@ from __future__ import annotations
 import os
 import tempfile
 import warnings
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TypeVar
 
 from ..cleanup import CleanupReport
 from ..errors import ParseError, WorkbenchError
 from ..io import MESH_READERS, POINT_READERS, load_model
 from ..model import FaceModel, Provenance
+
+T = TypeVar("T")
 
 #: Largest upload accepted, all files together (bytes).
 MAX_MODEL_UPLOAD_BYTES = 200_000_000
@@ -72,6 +75,33 @@ def _renamed(exc: WorkbenchError, tmp: Path) -> WorkbenchError:
         return type(exc)(message)
     except TypeError:  # a subclass with another signature: keep the family
         return WorkbenchError(message)
+
+
+def read_uploaded_file(name: str, data: bytes, reader: Callable[[Path], T],
+                       limit: int, fallback: str) -> T:
+    """Read one uploaded file with ``reader`` (a function of a path), as if it were on disk.
+
+    The bytes go under their own name (``fallback`` when the upload has none)
+    into a temporary directory; errors name the upload, never the temporary copy.
+
+    Raises
+    ------
+    WorkbenchError
+        Empty or larger than ``limit`` bytes, or whatever ``reader`` raises
+        (a :class:`~workbench.errors.ParseError` keeps its line).
+    """
+    name = _safe_name(name or fallback)
+    if not data:
+        raise WorkbenchError(f"{name}: the uploaded file is empty")
+    if len(data) > limit:
+        raise WorkbenchError(f"{name}: larger than {limit} bytes")
+    with tempfile.TemporaryDirectory(prefix="facewb-upload-") as tmp:
+        path = Path(tmp) / name
+        path.write_bytes(data)
+        try:
+            return reader(path)
+        except WorkbenchError as exc:
+            raise _renamed(exc, Path(tmp)) from None
 
 
 def read_upload(

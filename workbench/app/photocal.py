@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from ..atomic import atomic_write
-from ..errors import ParseError, WorkbenchError
+from ..errors import WorkbenchError
 from ..model import FaceModel, fp_sort_key
 from ..photos import (
     VIEWS,
@@ -397,18 +397,11 @@ class PhotoCalibration:
 
     @staticmethod
     def _with_sidecar(photo: Photo, name: str, data: bytes) -> Photo:
+        from .modelimport import read_uploaded_file
+
         name = Path(name or f"{photo.view}.json").name
-        if not data:
-            raise WorkbenchError(f"{name}: the uploaded sidecar is empty")
-        if len(data) > MAX_UPLOAD_BYTES:
-            raise WorkbenchError(f"{name}: larger than {MAX_UPLOAD_BYTES} bytes")
-        with tempfile.TemporaryDirectory(prefix="facewb-photo-") as tmp:
-            path = Path(tmp) / name
-            path.write_bytes(data)
-            try:
-                pp = read_photo_points(path)
-            except ParseError as exc:  # name the upload, not the temporary copy
-                raise ParseError(name, exc.line, exc.expected, exc.found) from None
+        pp = read_uploaded_file(name, data, read_photo_points, MAX_UPLOAD_BYTES,
+                                f"{photo.view}.json")
         if pp.view != photo.view:
             raise WorkbenchError(
                 f"{name}: the points of a {pp.view} photo, loaded for the {photo.view} photo")

@@ -13,7 +13,6 @@ workspace as it was, so the page can show the message and carry on.
 
 from __future__ import annotations
 
-import tempfile
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,7 +22,7 @@ import numpy as np
 
 from .. import mpeg4
 from ..datasets import DEFAULT_MODEL, list_datasets, resolve_model
-from ..errors import ParseError, WorkbenchError
+from ..errors import WorkbenchError
 from ..fap import (
     FIRST_LOW_LEVEL,
     ExpressionParam,
@@ -508,19 +507,10 @@ class Workspace:
             Empty, too large, or without frames.
         """
         from ..fapfile import read_fap
+        from .modelimport import read_uploaded_file
 
         name = Path(name or "upload.fap").name
-        if not data:
-            raise WorkbenchError(f"{name}: the uploaded file is empty")
-        if len(data) > MAX_UPLOAD_BYTES:
-            raise WorkbenchError(f"{name}: larger than {MAX_UPLOAD_BYTES} bytes")
-        with tempfile.TemporaryDirectory(prefix="facewb-upload-") as tmp:
-            path = Path(tmp) / name
-            path.write_bytes(data)
-            try:
-                seq = read_fap(path)
-            except ParseError as exc:  # name the upload, not the temporary copy
-                raise ParseError(name, exc.line, exc.expected, exc.found) from None
+        seq = read_uploaded_file(name, data, read_fap, MAX_UPLOAD_BYTES, "upload.fap")
         if not len(seq):
             raise WorkbenchError(f"{name}: the file has no frames")
         fps = seq.header.fps or 25.0
