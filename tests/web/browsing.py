@@ -19,8 +19,9 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[2]
 
-#: Waits on the page (a render round trip on a loaded 2-core machine).
-PAGE_TIMEOUT_MS = 30_000
+#: Waits on the page (a render round trip, or a rig build, on a loaded 2-core machine). Generous:
+#: a passing wait returns as soon as the page is ready, only a failing one waits this long.
+PAGE_TIMEOUT_MS = 60_000
 
 
 def workbench_page(browser, url: str):
