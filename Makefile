@@ -23,7 +23,7 @@ venv: $(VENV)/.installed
 demo: venv
 	$(BIN)/facewb info
 	$(BIN)/facewb render -o $(OUT)/default-face.png --view three-quarter
-	$(BIN)/facewb pose --expression joy --fap open_jaw=200 -o $(OUT)/joy.png
+	$(BIN)/facewb pose --expression joy:63 --viseme aa:aa:63 -o $(OUT)/joy.png
 	$(BIN)/facewb show --plugin influence-regions --param fp=5.3 --view three-quarter -o $(OUT)/influence.png
 
 lint: venv
