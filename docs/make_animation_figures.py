@@ -1,4 +1,4 @@
-"""Render the four pictures of ``docs/animation.md`` with the current rig.
+"""Render the five pictures of ``docs/animation.md`` with the current rig.
 
 - ``docs/img/animation-library.png``: visemes (PP, aa, ou, an aa/ou blend) and expressions
   (joy, sadness, anger, surprise) of the workbench's library posed on generic-b;
@@ -9,7 +9,9 @@
   6/53) on generic-b, neutral and posed, coloured by the displacement (the
   ``fap-displacement`` plugin);
 - ``animation-models.png``: one frame (jaw open, lips apart, eyelids half closed, eyes and
-  head turned) on generic-a and generic-b.
+  head turned) on generic-a and generic-b;
+- ``animation-corners.png``: close-ups of the mouth on generic-b for the corner frame above,
+  the library's joy and viseme ou, with the number of skin triangles each turns over.
 
 Everything comes from the datasets shipped with the repository (no ``../shared``).
 Run from the repository:
@@ -29,6 +31,7 @@ from workbench.fap import VisemeParam, frame_from_values
 from workbench.mpeg4 import library
 from workbench.plugin import load_plugin, run_plugin
 from workbench.session import Session
+from workbench.topology import flipped_faces_against
 
 HERE = Path(__file__).resolve().parent
 IMG = HERE / "img"
@@ -213,9 +216,34 @@ def models_figure(wb: Workbench) -> Path:
         pl.close()
 
 
+def corners_figure(wb: Workbench) -> Path:
+    """Close-ups of the mouth on generic-b: the left corner raised and stretched, joy, ou."""
+    model, rig = wb.session.model, wb.session.rig()
+    skin = model.skin
+    panels = [(f"left corner up and out (12, 59 = {RAISE}; 6, 53 = {STRETCH})",
+               frame_from_values(CORNER)),
+              ("joy", frame_from_values(library.expression_faps("joy"))),
+              ("viseme ou", frame_from_values(library.viseme_faps("ou")))]
+    pl = render.make_plotter((560 * len(panels), 460), shape=(1, len(panels)))
+    try:
+        for c, (title, frame) in enumerate(panels):
+            posed = rig.pose(frame)
+            flipped = len(flipped_faces_against(skin.vertices, posed[skin.name], skin.faces))
+            print(f"  {title}: {flipped} skin triangles turned over")
+            pl.subplot(0, c)
+            render.add_model(pl, model, vertices=posed)
+            look_at(pl, (12.0, -22.0, model.position("8.3")[2]), 55.0)
+            pl.add_text(f"{title}\n{flipped} triangles turned over", position="upper_left",
+                        font_size=10, color="black")
+        return render.write_png(render.snapshot(pl), IMG / "animation-corners.png")
+    finally:
+        pl.close()
+
+
 def main() -> None:
     wb = Workbench("generic-b", fp="8.5")
-    for figure in (library_figure, regions_figure, displacement_figure, models_figure):
+    for figure in (library_figure, regions_figure, displacement_figure, models_figure,
+                   corners_figure):
         print(f"wrote {figure(wb)}")
 
 

@@ -57,11 +57,14 @@ Border rule
 Sites masked out leave the diagram
     Where a vertex loses a share E of its Sibson weight to masked sites (the
     lower red lip lies in the 3-D Voronoi cell of the upper-lip point 2.6, 0.3
-    mm above 2.8), its coordinates are recomputed without the sites masked to
-    zero there and blended in by ``psi((E - 0.1) / 0.3)`` (:data:`EXCLUDE_SHARE`,
-    :func:`_exclude_masked`); the masks are then applied to the blended
-    coordinates. Renormalising what was left (5-20 % of the weight on the lower
-    lip of generic-b) folded the lip between its contours.
+    mm above 2.8), its coordinates are recomputed without the masked sites and
+    blended in by ``psi((E - 0.1) / 0.3)`` (:data:`EXCLUDE_SHARE`,
+    :func:`_exclude_masked`). A site leaves a vertex's diagram with the
+    probability ``1 - f``, ``f`` its border factor there (the mean over a uniform
+    threshold), so the coordinates change continuously where a factor reaches
+    zero; a cut at ``f = 0`` folded the skin beside the mouth corners. Renormalising
+    what was left instead (5-20 % of the weight on the lower lip of generic-b)
+    folded the lip between its contours.
 Renormalisation
     The weights of each vertex are divided by the sum of the masked weights
     of all sites (moving points masked, fixed points, free points and cage
@@ -409,21 +412,37 @@ def _distance(model: FaceModel, kin: Kinematics, spec: tuple[str, float] | float
 
 def _exclude_masked(S: sp.csc_matrix, masked_rows: list[np.ndarray], masked: list[np.ndarray],
                     site_moves: np.ndarray, sites: np.ndarray, V: np.ndarray
-                    ) -> sp.csc_matrix:
+                    ) -> tuple[sp.csc_matrix, sp.csc_matrix]:
     """Sibson coordinates where the sites that may not act are left out of the diagram.
 
     Where most of a vertex's Sibson weight belongs to moving sites masked out by
     topology (the lower lip lies in the 3-D Voronoi cell of the upper-lip point
     0.3 mm above it), renormalising the rest cannot rebuild a sound interpolation.
-    For such a vertex the coordinates are recomputed with the sites whose weight is
-    masked to zero (and whose coordinate is at least :data:`EXCLUDE_MIN`) removed
-    from the diagram, and blended in by the masked-away
-    share ``E``: ``(1 - a) S + a S'``, ``a = (1 - EXCLUDE_KEEP) psi((E -
-    EXCLUDE_SHARE[0]) / (EXCLUDE_SHARE[1] - EXCLUDE_SHARE[0]))``, so nothing
-    changes where little is masked and the change is continuous in ``E``. ``S'``
-    is kept only where ``S > 0`` and ``a < 1``: the natural-neighbour region
-    (``S > 0``) stays that of the full diagram.
+    For such a vertex the coordinates are recomputed with the masked sites left
+    out of the diagram, and blended in by the masked-away share ``E``: ``(1 - a) S
+    + a S'``, ``a = (1 - EXCLUDE_KEEP) psi((E - EXCLUDE_SHARE[0]) /
+    (EXCLUDE_SHARE[1] - EXCLUDE_SHARE[0]))``, so nothing changes where little is
+    masked and the change is continuous in ``E``. ``S'`` is kept only where ``S >
+    0`` and ``a < 1``: the natural-neighbour region (``S > 0``) stays that of the
+    full diagram.
 
+    Which sites leave follows their border factor ``f_s`` (the masked weight over
+    the Sibson weight, 0 outside the site's region) continuously: a site of the pool
+    (a moving site masked to zero where it holds at least :data:`EXCLUDE_MIN`) is in
+    the diagram of a vertex when ``f_s >= t``, and ``S'`` is the mean over a
+    threshold ``t`` uniform in [0, 1] — one diagram per interval between the
+    distinct factors of the vertex, weighted by the interval's length. A site with
+    ``f_s = 0`` always leaves, one with ``f_s = 1`` always stays, and ``S'`` is
+    continuous in every factor. A pool site's share of ``S'`` is final (its factor
+    acted as the probability of being in the diagram; multiplying by ``f_s`` again
+    would steepen its fall); the other sites' share, like ``S``, gets its border
+    factor afterwards. Leaving only the sites masked to zero (the first version)
+    made ``S'`` jump where a factor reached zero: beside the mouth corner of
+    generic-b the cheek point 5.1 stayed in one vertex's diagram with a factor of
+    0.002 and took 0.4 of its weight there (masked away afterwards), left the
+    neighbour's diagram and gave 0.49 to the corner 8.3 instead — the corner's
+    weight fell from 0.86 to 0.25 over one edge, and raising the corner flipped 21
+    triangles (``docs/animation.md``).
     Parameters
     ----------
     S
@@ -438,60 +457,81 @@ def _exclude_masked(S: sp.csc_matrix, masked_rows: list[np.ndarray], masked: lis
 
     Returns
     -------
-    scipy.sparse.csc_matrix
-        (n, M) blended coordinates, non-zero exactly where ``S`` is (rows sum to 1
-        minus the share of ``S'`` that fell outside; the renormalisation follows).
+    blended : scipy.sparse.csc_matrix
+        (n, M) ``(1 - a) S + a S'`` without the pool sites' share of ``S'``: the
+        coordinates the border factors still apply to, non-zero only where ``S`` is.
+    done : scipy.sparse.csc_matrix
+        (n, M) ``a S'`` of the pool sites: masked weights already, added to the
+        masked ``blended`` (rows of ``blended + done`` sum to 1 minus the share of
+        ``S'`` that fell outside ``S > 0``; the renormalisation follows).
     """
     n = S.shape[0]
+    S = sp.csc_matrix(S)
+    S.sort_indices()
     lost = np.zeros(n)
-    excluded: list[list[int]] = [[] for _ in range(n)]
+    pool_set: set[int] = set()
+    factors: dict[int, np.ndarray] = {}
     for s in np.flatnonzero(site_moves):
         col = S[:, [int(s)]]
         lost[col.indices] += col.data
         np.subtract.at(lost, masked_rows[s], masked[s])
-        # Only sites holding a real share leave the diagram: a site with a sliver
-        # of weight changes little, and each distinct set costs a Sibson pass.
+        f = np.zeros(n)
+        if len(masked_rows[s]):
+            sib = col.data[np.searchsorted(col.indices, masked_rows[s])]
+            f[masked_rows[s]] = np.minimum(masked[s] / sib, 1.0)
+        factors[int(s)] = f
+        # Only sites holding a real share somewhere leave diagrams: a site with a
+        # sliver of weight changes little, and each distinct set costs a Sibson pass.
         big = col.indices[col.data >= EXCLUDE_MIN]
-        for r in np.setdiff1d(big, masked_rows[s], assume_unique=True):
-            excluded[r].append(int(s))
+        if (f[big] == 0).any():
+            pool_set.add(int(s))
     lo, hi = EXCLUDE_SHARE
     # At most 1 - EXCLUDE_KEEP: every natural neighbour of the full diagram keeps some
     # weight, so the natural-neighbour region stays the full diagram's.
     a = (1.0 - EXCLUDE_KEEP) * smoothstep((lost - lo) / (hi - lo))
-    rows = np.flatnonzero((a > 0) & np.array([bool(x) for x in excluded]))
-    if not rows.size:
-        return S
+    rows = np.flatnonzero(a > 0)
+    if not rows.size or not pool_set:
+        return S, sp.csc_matrix(S.shape)
+    pool = np.array(sorted(pool_set))
+    Fp = np.stack([factors[int(s)][rows] for s in pool], axis=1)  # (rows, pool)
     # Removing a site that is not a natural neighbour of a vertex leaves its Sibson
-    # coordinates unchanged, so each vertex may drop every site of the pool (the sites
-    # excluded anywhere) that it does not keep: vertices then share few distinct sets
-    # (one per side of each slit) and each set costs one Sibson pass.
-    pool = sorted({s for r in rows for s in excluded[r]})
-    kept = np.zeros((n, len(pool)), dtype=bool)
-    for c, s in enumerate(pool):
-        kept[masked_rows[s], c] = True
-    pool_arr = np.asarray(pool)
-    groups: dict[tuple[int, ...], list[int]] = {}
-    for r in rows:
-        groups.setdefault(tuple(pool_arr[~kept[r]].tolist()), []).append(int(r))
+    # coordinates unchanged, so a vertex drops every pool site it does not keep (f = 0
+    # there): vertices share few distinct sets, and each set costs one Sibson pass.
+    groups: dict[tuple[int, ...], tuple[list[int], list[float]]] = {}
+    for i, r in enumerate(rows):
+        f = Fp[i]
+        cuts = np.unique(np.concatenate([[0.0], f[(f > 0) & (f < 1)], [1.0]]))
+        for t0, t1 in zip(cuts[:-1], cuts[1:], strict=True):
+            # Threshold t in (t0, t1): the sites with f <= t0 leave.
+            key = tuple(pool[f <= t0].tolist())
+            members, share = groups.setdefault(key, ([], []))
+            members.append(int(r))
+            share.append(float(t1 - t0))
     S = sp.csr_matrix(S)
     out_rows, out_cols, out_data = [], [], []
-    for gone, members in groups.items():
+    for gone, (members, share) in groups.items():
         keep = np.setdiff1d(np.arange(len(sites)), gone)
         Sg = sibson_coordinates(sites[keep], V[members]).tocoo()
         r, c = np.asarray(members)[Sg.row], keep[Sg.col]
         # The natural-neighbour region stays that of the full diagram (a site that
         # only becomes a neighbour once others are removed gains no weight).
         inside = np.asarray(S[r, c]).ravel() > 0
+        w = np.asarray(share)[Sg.row]
         out_rows.append(r[inside])
         out_cols.append(c[inside])
-        out_data.append(a[r[inside]] * Sg.data[inside])
+        out_data.append((a[r] * w * Sg.data)[inside])
+    r, c, d = (np.concatenate(x) for x in (out_rows, out_cols, out_data))
+    # The pool sites' share of S' is masked already (a site is in the diagram with
+    # the probability f_s); the other sites' share gets its border factor as S does.
+    pooled = np.isin(c, pool)
     scale = np.ones(n)
     scale[rows] = 1.0 - a[rows]
     blended = sp.diags(scale) @ S + sp.csr_matrix(
-        (np.concatenate(out_data), (np.concatenate(out_rows), np.concatenate(out_cols))),
-        shape=S.shape)
+        (d[~pooled], (r[~pooled], c[~pooled])), shape=S.shape)
     blended.eliminate_zeros()
-    return sp.csc_matrix(blended)
+    done = sp.csc_matrix((d[pooled], (r[pooled], c[pooled])), shape=S.shape)
+    done.sum_duplicates()
+    return sp.csc_matrix(blended), done
 
 
 def _sibson_with_cage(sites: np.ndarray, queries: np.ndarray, cage_margin: float
@@ -682,7 +722,7 @@ def build_rig(
                     (m_j - beyond[keep]) / (m_j + inner))
             return out
 
-        def mask(S: sp.csc_matrix) -> None:
+        def mask(S: sp.csc_matrix, done: sp.csc_matrix | None = None) -> None:
             for s in range(n_fp_sites):
                 col = S[:, [s]]
                 idx, sib = col.indices, col.data
@@ -690,13 +730,16 @@ def build_rig(
                     # A fixed point only anchors: it keeps its plain Sibson weight.
                     masked_rows[s], masked[s] = idx, sib
                     continue
-                f = factor(s, idx)
-                keep = (f > 0) & (sib > 0)
-                masked_rows[s], masked[s] = idx[keep], sib[keep] * f[keep]
+                w = sib * factor(s, idx)
+                if done is not None:  # weights the exclusion has masked already
+                    extra = done[:, [s]]
+                    w = w + np.asarray(extra[idx].toarray()).ravel() if extra.nnz else w
+                keep = w > 0
+                masked_rows[s], masked[s] = idx[keep], w[keep]
 
         mask(S)
-        S = _exclude_masked(S, masked_rows, masked, site_moves, all_sites, V)
-        mask(S)
+        S, done = _exclude_masked(S, masked_rows, masked, site_moves, all_sites, V)
+        mask(S, done)
     # Renormalise over the admissible sites: the share of a site masked out by
     # topology (the upper lip, seen from the lower lip) goes to the sites that may
     # act there, so a lip between two of its points follows them as a whole.
