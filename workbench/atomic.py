@@ -14,6 +14,30 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import IO
 
+from .errors import WorkbenchError
+
+
+def _cannot_write(path: Path, exc: OSError) -> WorkbenchError:
+    """The error for ``path`` itself, not for the hidden temporary file beside it."""
+    return WorkbenchError(f"{path}: cannot write it ({exc.strerror or exc})")
+
+
+def _temporary(path: Path, prefix: str, suffix: str) -> tuple[int, str]:
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if path.is_dir():
+            raise IsADirectoryError(21, "it is a folder")
+        return tempfile.mkstemp(prefix=prefix, suffix=suffix, dir=path.parent)
+    except OSError as exc:
+        raise _cannot_write(path, exc) from None
+
+
+def _replace(tmp: str | Path, path: Path) -> None:
+    try:
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise _cannot_write(path, exc) from None
+
 
 def _umask_mode() -> int:
     # mkstemp creates files readable by the owner only; a finished output file
@@ -46,8 +70,7 @@ def atomic_write(
     if mode not in ("w", "wb"):
         raise ValueError("atomic_write supports modes 'w' and 'wb'")
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
+    fd, tmp = _temporary(path, f".{path.name}.", ".part")
     os.chmod(tmp, _umask_mode())
     try:
         if "b" in mode:
@@ -58,7 +81,7 @@ def atomic_write(
             yield fh
             fh.flush()
             os.fsync(fh.fileno())
-        os.replace(tmp, path)
+        _replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
@@ -73,10 +96,7 @@ def atomic_path(path: str | os.PathLike[str], suffix: str = "") -> Iterator[Path
     failure (used for images and videos written by VTK or ffmpeg).
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(
-        prefix=f".{path.stem}.", suffix=suffix or path.suffix, dir=path.parent
-    )
+    fd, tmp = _temporary(path, f".{path.stem}.", suffix or path.suffix)
     os.close(fd)
     os.chmod(tmp, _umask_mode())
     tmp_path = Path(tmp)
@@ -84,7 +104,7 @@ def atomic_path(path: str | os.PathLike[str], suffix: str = "") -> Iterator[Path
         yield tmp_path
         if not tmp_path.exists() or tmp_path.stat().st_size == 0:
             raise OSError(f"nothing was written to {path}")
-        os.replace(tmp_path, path)
+        _replace(tmp_path, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             tmp_path.unlink()

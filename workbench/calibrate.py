@@ -193,6 +193,8 @@ def calibrate(
     target_surface: tuple[np.ndarray, np.ndarray] | None = None,
     target_policy: str = "repair",
     untangle: bool = True,
+    name: str | None = None,
+    units: str | None = None,
 ) -> tuple[FaceModel, CalibrationReport]:
     """Deform ``model`` so that its feature points move to ``targets``.
 
@@ -224,6 +226,13 @@ def calibrate(
         biharmonic patch that keeps the feature points
         (:func:`workbench.untangle.untangle`); the report says how many
         vertices moved (``untangle``).
+    name
+        Name of the result (default ``"<model>-calibrated"``).
+    units
+        Units of the result, i.e. of the targets (``"mm"``...). Default: the
+        model's when the global similarity keeps the scale (within 0.1 %),
+        else ``"unknown"`` — a result in another model's scale must not claim
+        the generic model's millimetres.
     target_surface
         ``(V, F)`` of the target's skin, when there is one: the report then
         gives the surface distance from the calibrated skin to it (sampled
@@ -357,7 +366,10 @@ def calibrate(
         extra=extra,
     )
     note = f"calibrated ({method}, cage {cage_rule}) to {len(ids)} target feature points"
-    return placed.replace(provenance=placed.provenance.with_note(note)), report
+    if units is None:
+        units = model.units if abs(float(sim.scale) - 1.0) <= 1e-3 else "unknown"
+    return placed.replace(name=name or f"{model.name}-calibrated", units=units,
+                          provenance=placed.provenance.with_note(note)), report
 
 
 def _face_ids(sel: np.ndarray) -> np.ndarray:

@@ -9,6 +9,7 @@ and exit code 2; so do unreadable or unwritable files. Heavy modules
 from __future__ import annotations
 
 import json
+import math
 import sys
 import warnings
 from enum import Enum
@@ -277,21 +278,25 @@ def calibrate(
     if targets is not None and (front or side):
         raise WorkbenchError("give either --targets or --front/--side, not both")
     surface = None
+    units = None
     if targets is not None:
         tgt, desc, target_model = cal.load_targets(targets)
         if target_model is not None:
             surface = (target_model.skin.vertices, target_model.skin.faces)
+            units = target_model.units
     elif front is not None and side is not None:
         from .photos import read_photo_points, targets_from_photos
 
         tgt, prep = targets_from_photos(read_photo_points(front), read_photo_points(side), m)
         desc = f"photos {front.name} + {side.name}"
         extra["photos"] = prep.as_dict()
+        units = m.units  # the photos' cameras measure in the prior model's units
     else:
         raise WorkbenchError("calibrate needs --targets FILE|MODEL, or both --front and --side")
     out_model, rep = cal.calibrate(
         m, tgt, method=method.value, target_surface=surface,
         target_policy="keep" if keep_targets else "repair", untangle=not no_untangle,
+        name=output.name.split(".")[0], units=units,
     )
     written = save_model(out_model, output)
     d = {"model": m.name, "targets": desc, **rep.as_dict(), **extra}
@@ -420,21 +425,35 @@ def animate(
     from .rig import build_rig
 
     wh = _size(size)
+    if fps is not None and not (math.isfinite(fps) and 0 < fps <= 1000):
+        raise WorkbenchError(f"--fps {fps}: give a frame rate between 0 and 1000 frames/s")
     m = resolve_model(model, points)
     rig = build_rig(m)
+    shown = 0
+
+    def counted(frames):
+        nonlocal shown
+        for f in frames:
+            shown += 1
+            yield f
+
     with open_fap(fap_file) as reader:
         header = reader.header
-        rate = fps or header.fps or 25.0
+        rate = fps or header.fps
+        if not rate:
+            rate = 25.0
+            warnings.warn(f"{fap_file}: no frame rate in the file; playing at 25 fps "
+                          "(--fps sets another)", stacklevel=1)
         run_animate(
             rig,
-            iter_held(reader),
+            counted(iter_held(reader)),
             output,
             fps=rate,
             size=wh,
             view=view.value,
             n_frames=header.n_frames,
         )
-    out.print(f"wrote {output} ({header.n_frames or '?'} frames at {rate:g} fps)")
+    out.print(f"wrote {output} ({shown} frames at {rate:g} fps)")
 
 
 @app.command()
@@ -665,7 +684,8 @@ def serve(
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
-    err.print(f"facewb: warning: {message}", markup=False, highlight=False)
+    # soft_wrap: one line whatever the terminal width, so logs and grep see it whole.
+    err.print(f"facewb: warning: {message}", markup=False, highlight=False, soft_wrap=True)
 
 
 def main() -> None:
@@ -674,14 +694,12 @@ def main() -> None:
     try:
         app()
     except WorkbenchError as exc:
-        err.print(f"facewb: error: {exc}", markup=False, highlight=False)
+        err.print(f"facewb: error: {exc}", markup=False, highlight=False, soft_wrap=True)
         raise SystemExit(2) from None
     except OSError as exc:
-        err.print(
-            f"facewb: error: {exc.filename or ''}: {exc.strerror or exc}",
-            markup=False,
-            highlight=False,
-        )
+        where = f"{exc.filename}: " if exc.filename else ""
+        err.print(f"facewb: error: {where}{exc.strerror or exc}", markup=False,
+                  highlight=False, soft_wrap=True)
         raise SystemExit(2) from None
 
 

@@ -49,6 +49,27 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     return a
 
 
+def _sphere_centre(V: np.ndarray, tol: float = 0.02) -> np.ndarray:
+    """Centre of the least-squares sphere through ``V`` if they lie on one, else the centroid.
+
+    Linear fit of ``|x|^2 = 2 c.x + k``; accepted when the RMS of ``|x - c| - r`` is
+    at most ``tol * r``.
+    """
+    centroid = V.mean(axis=0)
+    if len(V) < 10:
+        return centroid
+    X = V - centroid  # conditioning
+    A = np.c_[2 * X, np.ones(len(X))]
+    sol, *_ = np.linalg.lstsq(A, (X**2).sum(axis=1), rcond=None)
+    c = sol[:3]
+    r2 = sol[3] + c @ c
+    if not np.isfinite(sol).all() or r2 <= 0:
+        return centroid
+    r = float(np.sqrt(r2))
+    rms = float(np.sqrt(np.mean((np.linalg.norm(X - c, axis=1) - r) ** 2)))
+    return centroid + c if rms <= tol * r else centroid
+
+
 def fp_sort_key(fp_id: str) -> tuple[int, int]:
     """Sort key that orders feature-point ids the way the standard lists them.
 
@@ -78,7 +99,11 @@ class Part:
         One of :data:`PART_ROLES`.
     pivot
         (3,) rotation centre in model units (eyeball centre, jaw hinge...).
-        Defaults to the centroid of the vertices.
+        Defaults to the centroid of the vertices; for an eyeball, to the centre
+        of the sphere its vertices lie on (least squares) when they do lie on
+        one (distance residual under 2 % of the radius), since a modeller's
+        eyeball is often only the visible cap, whose centroid sits well in
+        front of the centre it must turn about.
     color
         Diffuse RGB in [0, 1], optional.
     vertex_colors
@@ -123,7 +148,12 @@ class Part:
             raise ModelError(
                 f"part {self.name!r}: unknown role {self.role!r} (one of {PART_ROLES})"
             )
-        pivot = V.mean(axis=0) if self.pivot is None else np.asarray(self.pivot, np.float64)
+        if self.pivot is not None:
+            pivot = np.asarray(self.pivot, np.float64)
+        elif self.role in ("eyeball_l", "eyeball_r"):
+            pivot = _sphere_centre(V)
+        else:
+            pivot = V.mean(axis=0)
         if pivot.shape != (3,) or not np.isfinite(pivot).all():
             raise ModelError(f"part {self.name!r}: pivot must be 3 finite numbers")
         vc = self.vertex_colors

@@ -246,8 +246,15 @@ class Plugin(Protocol):
     def compute(self, session: Session, **params: Any) -> Layer: ...
 
 
+#: A ``bool`` parameter of this name means "animate the session's FAP frame instead of
+#: the plugin's own FAP"; left unset, it is on exactly when the session has a frame, so
+#: ``facewb show --fap ...`` and ``Workbench(faps=...)`` show the FAPs they were given.
+SESSION_FRAME_PARAM = "use_session_frame"
+
+
 def resolve_params(plugin: Plugin, given: Mapping[str, Any], session: Session) -> dict[str, Any]:
-    """Defaults filled in, values validated; ``fp=None`` becomes the selected feature point."""
+    """Defaults filled in, values validated; ``fp=None`` becomes the selected feature point,
+    and an unset :data:`SESSION_FRAME_PARAM` follows whether the session has a frame."""
     known = {p.name: p for p in plugin.parameters}
     unknown = sorted(set(given) - set(known))
     if unknown:
@@ -258,6 +265,8 @@ def resolve_params(plugin: Plugin, given: Mapping[str, Any], session: Session) -
     out = {}
     for name, p in known.items():
         value = p.validate(given[name]) if name in given else p.default
+        if name == SESSION_FRAME_PARAM and p.kind == "bool" and name not in given:
+            value = session.frame is not None
         if p.kind == "fp" and value is None:
             value = session.selected_fp
         out[name] = value

@@ -18,12 +18,15 @@ Views
 from __future__ import annotations
 
 import os
+import shutil
+import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
 
 from .atomic import atomic_path
+from .errors import WorkbenchError
 from .meshes import part_to_polydata
 from .model import FaceModel, Part
 
@@ -53,6 +56,12 @@ ROLE_COLORS: dict[str, tuple[float, float, float]] = {
 }
 
 #: Parts hidden behind the lips in a neutral face (their points are not labelled).
+#: Suffixes :func:`animate` writes as a video; other media suffixes are refused.
+VIDEO_SUFFIXES = (".mp4", ".m4v", ".mov", ".mkv")
+_MEDIA_SUFFIXES = frozenset({".avi", ".gif", ".webm", ".wmv", ".flv", ".mpg", ".mpeg", ".png",
+                             ".jpg", ".jpeg", ".tif", ".tiff", ".bmp", ".webp"}) | set(
+    VIDEO_SUFFIXES)
+
 INTERIOR_ROLES = frozenset({"teeth_upper", "teeth_lower", "tongue"})
 
 #: The inside of the skin seen through the mouth or the neck: a dark mouth cavity.
@@ -157,21 +166,28 @@ def faces_outward(part: Part) -> bool:
     return float(np.einsum("ij,ij->", n, out)) > 0.0
 
 
-def facing_feature_points(model: FaceModel, eye: np.ndarray) -> list[str]:
+def facing_feature_points(model: FaceModel, eye: np.ndarray,
+                          min_cosine: float = 0.0) -> list[str]:
     """Feature points whose surface faces a camera at ``eye`` (model units).
 
-    The normal of a skin point is the skin's vertex normal there; a point on a
-    rigid part (eyeball) uses the direction from the part's pivot. Free points
-    (inside the head, like 7.1) and points on the teeth and tongue, which sit
-    behind the closed lips of a neutral face, never count. Used so that labels on
-    the far side of the head do not clutter a side or three-quarter view.
+    The normal of a skin point is the skin's vertex normal there (turned round
+    when the skin is wound inward, :func:`faces_outward`); a point on a rigid
+    part (eyeball) uses the direction from the part's pivot. A point counts when
+    the cosine between its normal and the direction to the eye exceeds
+    ``min_cosine``: 0 keeps what faces the camera (labels), a small negative
+    value also keeps the silhouette, which is what a profile photo shows of the
+    midline (nose tip, chin). Free points (inside the head, like 7.1) and points
+    on the teeth and tongue, which sit behind the closed lips of a neutral face,
+    never count.
     """
     skin = model.skin
-    normals = (
+    normals = np.asarray(
         part_to_polydata(skin)
         .compute_normals(cell_normals=False, split_vertices=False, auto_orient_normals=False)
         .point_data["Normals"]
     )
+    if not faces_outward(skin):
+        normals = -normals
     keep = []
     for fp_id, fp in model.feature_points.items():
         if fp.part is None:
@@ -180,7 +196,9 @@ def facing_feature_points(model: FaceModel, eye: np.ndarray) -> list[str]:
         if part.role in INTERIOR_ROLES:
             continue
         n = normals[fp.vertex] if part.role == "skin" else fp.position - part.pivot
-        if float(np.dot(n, np.asarray(eye) - fp.position)) > 0:
+        to_eye = np.asarray(eye, np.float64) - fp.position
+        scale = float(np.linalg.norm(n) * np.linalg.norm(to_eye))
+        if scale > 0 and float(np.dot(n, to_eye)) / scale > min_cosine:
             keep.append(fp_id)
     return keep
 
@@ -254,12 +272,14 @@ def read_png(path: str | Path) -> np.ndarray:
 
 
 def write_png(image: np.ndarray, path: str | Path) -> Path:
-    """Write an (h, w, 3) uint8 array as PNG, atomically."""
+    """Write an (h, w, 3) uint8 array as PNG, atomically; ``path`` must end in ``.png``."""
+    path = Path(path)
+    if path.suffix.lower() != ".png":
+        raise WorkbenchError(f"{path}: pictures are written as PNG; give a .png file name")
     image = np.ascontiguousarray(np.asarray(image, dtype=np.uint8)[::-1])
     h, w = image.shape[:2]
     grid = pv.ImageData(dimensions=(w, h, 1))
     grid.point_data["rgb"] = image.reshape(-1, image.shape[2])
-    path = Path(path)
     with atomic_path(path, suffix=".png") as tmp:
         grid.save(str(tmp))
     return path
@@ -359,6 +379,14 @@ def render_photo(
     hc = centre[0] if view == "front" else -centre[2]
     cam = OrthoCamera(view, s, w / 2 - s * hc, h / 2 + s * centre[1])
     ids = facing_feature_points(model, eye)
+    if view == "side":
+        # A profile shows the midline points on its outline (nose tip, chin): their normals
+        # are at right angles to the view, so keep the midline up to about 10 degrees past it.
+        from .mpeg4 import feature_point
+
+        outline = set(facing_feature_points(model, eye, min_cosine=-0.17))
+        ids += [i for i in model.feature_points if i in outline and i not in ids
+                and feature_point(i).side == "M"]
     uv = cam.project(np.array([model.position(i) for i in ids]))
     points = {i: (float(u), float(v)) for i, (u, v) in zip(ids, uv, strict=True)}
     return PhotoPoints(view, (w, h), points, cam, Path(path).name)
@@ -519,9 +547,12 @@ def animate(
         :func:`workbench.fap.iter_held`); consumed lazily, so a long ``.fap``
         stream is never loaded whole.
     output
-        ``*.mp4`` (H.264 through imageio-ffmpeg's bundled ffmpeg, written to a
-        temporary file and renamed at the end) or a folder (one
-        ``frame_00000.png`` per frame, each written atomically).
+        ``*.mp4`` (also ``.m4v``, ``.mov``, ``.mkv``: H.264 through imageio-ffmpeg's
+        bundled ffmpeg, written to a temporary file and renamed at the end) or a
+        folder (one ``frame_00000.png`` per frame). The frames go to a temporary
+        folder beside it first; only a complete run replaces the folder's earlier
+        ``frame_*.png`` (other files there are left alone), so a failed run leaves
+        the folder as it was.
     fps
         Frames per second of the video.
     size
@@ -540,7 +571,14 @@ def animate(
     from rich.progress import Progress
 
     output = Path(output)
-    to_video = output.suffix.lower() in (".mp4", ".m4v", ".mov", ".mkv")
+    suffix = output.suffix.lower()
+    to_video = suffix in VIDEO_SUFFIXES
+    if suffix in _MEDIA_SUFFIXES and not to_video:
+        raise WorkbenchError(
+            f"{output}: cannot write {suffix} (videos: {', '.join(VIDEO_SUFFIXES)}; "
+            "or a folder name for PNG frames)")
+    if not to_video and output.exists() and not output.is_dir():
+        raise WorkbenchError(f"{output}: exists and is not a folder (PNG frames go in a folder)")
     model = rig.model
     pl = make_plotter(size)
     try:
@@ -574,10 +612,26 @@ def animate(
                     finally:
                         writer.close()
             else:
-                output.mkdir(parents=True, exist_ok=True)
-                for k, img in enumerate(images()):
-                    write_png(img, output / f"frame_{k:05d}.png")
-                    bar.advance(task)
+                output.parent.mkdir(parents=True, exist_ok=True)
+                tmp = Path(tempfile.mkdtemp(prefix=f".{output.name}.", dir=output.parent))
+                try:
+                    for k, img in enumerate(images()):
+                        write_png(img, tmp / f"frame_{k:05d}.png")
+                        bar.advance(task)
+                    _replace_frames(tmp, output)
+                finally:
+                    shutil.rmtree(tmp, ignore_errors=True)
     finally:
         pl.close()
     return output
+
+
+def _replace_frames(new: Path, output: Path) -> None:
+    """Put the complete frame folder ``new`` in place of ``output``'s ``frame_*.png``."""
+    if not output.exists():
+        os.replace(new, output)
+        return
+    for old in output.glob("frame_*.png"):
+        old.unlink()
+    for f in sorted(new.iterdir()):
+        os.replace(f, output / f.name)

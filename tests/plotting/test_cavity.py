@@ -48,3 +48,17 @@ def test_the_inside_is_a_dark_cavity():
     # Wound inward, nothing marks the inside: the skin colour shows (brighter, not red-dominant).
     r2, g2, b2 = _centre(_bowl(flip=True))
     assert g2 > 0.6 * r2 and r2 + g2 + b2 > 2 * (r + g + b)
+
+
+def test_facing_points_do_not_depend_on_the_winding():
+    """A skin wound inward (Greta's) labels the same points as the same skin wound outward."""
+    from synthetic import blob_model
+
+    m = blob_model(4)
+    skin = m.skin
+    inward = m.with_part(Part(skin.name, skin.vertices, skin.faces[:, ::-1], role="skin"))
+    eye = np.array([0.0, 0.0, 500.0])
+    ids = render.facing_feature_points(m, eye)
+    assert ids and render.facing_feature_points(inward, eye) == ids
+    # and only points on the camera's side of the head
+    assert all(m.position(i)[2] > -1e-9 for i in ids if m.feature_point(i).part == "skin")

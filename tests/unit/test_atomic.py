@@ -8,6 +8,7 @@ import stat
 import pytest
 
 from workbench.atomic import atomic_path, atomic_write
+from workbench.errors import WorkbenchError
 
 
 def test_failed_write_keeps_old_file_and_leaves_no_temp(tmp_path):
@@ -39,3 +40,21 @@ def test_atomic_path_refuses_empty_output(tmp_path):
         tmp.write_bytes(b"png")
     assert target.read_bytes() == b"png"
     assert [p.name for p in tmp_path.iterdir()] == ["pic.png"]
+
+
+@pytest.mark.parametrize("writer", ["write", "path"])
+def test_unwritable_targets_are_named_and_leave_nothing(tmp_path, writer):
+    folder = tmp_path / "adir.png"
+    folder.mkdir()
+    blocker = tmp_path / "afile"
+    blocker.write_text("x")
+    for target in (folder, blocker / "x.png"):  # a folder; a path under a file
+        with pytest.raises(WorkbenchError, match=rf"^{target}: cannot write it"):
+            if writer == "write":
+                with atomic_write(target) as fh:
+                    fh.write("never")
+            else:
+                with atomic_path(target) as tmp:
+                    tmp.write_text("never")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["adir.png", "afile"]
+    assert list(folder.iterdir()) == []

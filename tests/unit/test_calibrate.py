@@ -203,3 +203,16 @@ def test_generic_a_to_song(generic_a, third_party):
     assert kept.flipped_faces > 10
     assert kept.extra["order_inversions"] == [
         "2.10 is above 2.1 on the model but below it in the targets"]
+
+
+def test_result_name_and_units():
+    """A result in the targets' scale must not claim the generic model's units."""
+    m = blob_model(3).replace(units="mm")
+    same = targets_from_model(m)
+    out, _ = calibrate(m, same)
+    assert (out.name, out.units) == ("blob-calibrated", "mm")
+    half = {k: 0.5 * p for k, p in same.items()}
+    out, _ = calibrate(m, half, name="person")
+    assert (out.name, out.units) == ("person", "unknown")
+    out, _ = calibrate(m, half, units="cm")
+    assert out.units == "cm"

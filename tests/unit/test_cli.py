@@ -159,6 +159,69 @@ def test_animate_to_video_and_frames(tmp_path):
     assert sorted(p.name for p in frames.iterdir()) == [f"frame_{k:05d}.png" for k in range(3)]
 
 
+def test_a_failed_frames_run_leaves_the_folder_as_it_was(tmp_path):
+    """Frames go to a temporary folder first: a stream that breaks half-way (a NaN in its
+    last frame) leaves the earlier run's frames untouched, and a complete shorter run
+    replaces them all (no stale frames mixed in)."""
+    fap = _small_fap(tmp_path / "small.fap")
+    frames = tmp_path / "frames"
+    assert facewb("animate", "generic-a", str(fap), "-o", str(frames),
+                  "--size", "160x120").returncode == 0
+    (frames / "notes.txt").write_text("mine")
+    for k in range(3, 6):  # frames of a longer earlier run
+        (frames / f"frame_{k:05d}.png").write_bytes(b"old")
+    before = {p.name: p.read_bytes() for p in frames.iterdir()}
+    lines = fap.read_text().splitlines()
+    broken = tmp_path / "late_nan.fap"
+    broken.write_text("\n".join(lines[:-1] + [lines[-1].rsplit(" ", 1)[0] + " nan"]) + "\n")
+    res = facewb("animate", "generic-a", str(broken), "-o", str(frames), "--size", "160x120")
+    assert_clean_error(res, "late_nan.fap")
+    assert {p.name: p.read_bytes() for p in frames.iterdir()} == before
+    assert facewb("animate", "generic-a", str(fap), "-o", str(frames),
+                  "--size", "160x120").returncode == 0
+    assert sorted(p.name for p in frames.iterdir()) == [
+        "frame_00000.png", "frame_00001.png", "frame_00002.png", "notes.txt"]
+    assert [p for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+@pytest.mark.parametrize("fps", ["0", "-5", "nan", "inf"])
+def test_animate_refuses_a_bad_frame_rate(tmp_path, fps):
+    fap = _small_fap(tmp_path / "small.fap")
+    res = facewb("animate", "generic-a", str(fap), "-o", str(tmp_path / "x.mp4"), "--fps", fps)
+    assert_clean_error(res, "--fps")
+    assert not (tmp_path / "x.mp4").exists()
+
+
+def test_output_suffixes_are_checked(tmp_path):
+    fap = _small_fap(tmp_path / "small.fap")
+    assert_clean_error(facewb("animate", "generic-a", str(fap), "-o", str(tmp_path / "a.avi")),
+                       "a.avi", ".avi")
+    assert_clean_error(facewb("render", "generic-a", "-o", str(tmp_path / "x.jpg")),
+                       "x.jpg", "PNG")
+    assert list(tmp_path.iterdir()) == [fap]
+
+
+def test_errors_stay_on_one_line_in_a_narrow_terminal(tmp_path):
+    env = dict(os.environ, COLUMNS="40", VTK_DEFAULT_OPENGL_WINDOW="vtkEGLRenderWindow")
+    res = subprocess.run([sys.executable, "-m", "workbench.cli", "fap-info",
+                          str(BAD_FAP / "value_count.fap")],
+                         capture_output=True, text=True, env=env, timeout=300)
+    assert res.returncode == 2
+    assert len(res.stderr.strip().splitlines()) == 1 and "value_count.fap" in res.stderr
+
+
+def test_show_and_compare_use_the_given_faps(tmp_path):
+    out = tmp_path / "x.png"
+    res = facewb("compare", "generic-a", "generic-b", "--fap", "raise_l_cornerlip=300",
+                 "-o", str(out), "--size", "320x240")
+    assert res.returncode == 0, res.stderr
+    assert "open_jaw" not in res.stdout and "frame 0" in res.stdout
+    res = facewb("show", "generic-a", "--plugin", "fap-displacement", "--fap",
+                 "raise_l_cornerlip=300", "-o", str(out), "--size", "320x240")
+    assert res.returncode == 0, res.stderr
+    assert "open_jaw" not in res.stdout
+
+
 def test_animate_malformed_fap_leaves_no_output(tmp_path):
     video = tmp_path / "bad.mp4"
     res = facewb("animate", "generic-a", str(BAD_FAP / "value_count.fap"), "-o", str(video))

@@ -133,5 +133,9 @@ def test_generic_b_from_its_own_photos_calibrates_generic_a(tmp_path):
         if tol is not None:
             np.testing.assert_allclose(targets[i], b.position(i), atol=tol * b.size, err_msg=i)
     assert sum(src == "front+side" for src in rep.source.values()) >= 20
+    # A profile shows the midline on its outline: nose tip, chin, lips, forehead come from
+    # both views (not from the prior's depth).
+    for i in ("9.3", "2.1", "2.10", "8.1", "8.2", "9.15", "11.1"):
+        assert rep.source[i] == "front+side", i
     out, report = calibrate(a, targets)
     assert report.max_relative_residual < 1e-9
