@@ -534,6 +534,45 @@ def _exclude_masked(S: sp.csc_matrix, masked_rows: list[np.ndarray], masked: lis
     return sp.csc_matrix(blended), done
 
 
+#: How far (in units of the vertex's mean edge length) a feature-point site is moved off a
+#: coincident twin vertex, into the vertex's own side: enough for Qhull, nothing to see.
+TWIN_OFFSET = 1e-3
+
+
+def _apart(V: np.ndarray, F: np.ndarray, site_vertex: np.ndarray, tol: float
+           ) -> tuple[np.ndarray, list[list[int]]]:
+    """Site positions of ``site_vertex``, with coincident vertices (the two lips of a closed
+    slit, as CANDIDE-3 has them) moved apart towards their own one-ring's centroid.
+
+    Returns the (k, 3) positions and the groups of coincident site vertices.
+    """
+    P = V[site_vertex].copy()
+    if len(P) < 2:
+        return P, []
+    close = cKDTree(P).query_pairs(tol, output_type="ndarray")
+    if not len(close):
+        return P, []
+    A = regions.vertex_adjacency(F, len(V))
+    groups: dict[int, set[int]] = {}
+    for a, b in close:
+        g = groups.get(a, {a}) | groups.get(b, {b})
+        for k in g:
+            groups[k] = g
+    twins = sorted({tuple(sorted(g)) for g in groups.values()})
+    for g in twins:
+        for k in g:
+            v = int(site_vertex[k])
+            ring = A[v].indices
+            if not len(ring):
+                continue
+            towards = V[ring].mean(axis=0) - V[v]
+            length = float(np.linalg.norm(towards))
+            if length > 0:
+                edge = float(np.linalg.norm(V[ring] - V[v], axis=1).mean())
+                P[k] = V[v] + TWIN_OFFSET * edge * towards / length
+    return P, [[int(site_vertex[k]) for k in g] for g in twins]
+
+
 def _sibson_with_cage(sites: np.ndarray, queries: np.ndarray, cage_margin: float
                       ) -> tuple[np.ndarray, sp.csr_matrix]:
     cage = enclosing_cage(np.vstack([queries, sites]), margin=cage_margin)
@@ -617,8 +656,15 @@ def build_rig(
             ids = ", ".join(kin.fp_ids[c] for c in cols)
             notes.append(f"feature points {ids} share skin vertex {v}: it moves by their mean")
     site_vertex = np.array(sorted(by_vertex), dtype=np.int64)
-    sites = [V[site_vertex]]
     diag = model.size
+    site_pos, twins = _apart(V, F, site_vertex, 1e-9 * diag)
+    if twins:
+        ids = "; ".join(", ".join(kin.fp_ids[c] for v in g for c in by_vertex[int(v)])
+                        for g in twins)
+        notes.append(f"feature points on coincident vertices (a closed slit: {ids}): their "
+                     f"Delaunay sites are set {TWIN_OFFSET:g} of an edge apart, each into "
+                     "its own side")
+    sites = [site_pos]
     for fp in model.feature_points.values():
         if not fp.bound:
             near = np.linalg.norm(V[site_vertex] - fp.position, axis=1) if len(site_vertex) else []
@@ -768,13 +814,15 @@ def build_rig(
     # Feature-point rows: the unit row (shared equally by the points on one vertex).
     W = W.tolil()
     row_error = 0.0
+    twin_vertices = {int(v) for g in twins for v in g}
     for v, cols in by_vertex.items():
         want = np.zeros(K)
         for c in cols:
             if moves[c]:
                 want[c] = 1.0 / len(cols)
         got = W[v].toarray().ravel()
-        row_error = max(row_error, float(np.abs(got - want).max()))
+        if v not in twin_vertices:  # a twin's site is beside it, not on it
+            row_error = max(row_error, float(np.abs(got - want).max()))
         W[v] = want
     if row_error > ROW_TOLERANCE:
         raise WorkbenchError(

@@ -589,3 +589,25 @@ def test_vreng_surprise_moves_the_inner_lip_with_the_outer(third_party, generic_
         for inner, outer in (("2.3", "8.2"), ("2.4", "8.3"), ("2.7", "8.6")):
             np.testing.assert_allclose(D[k.index(inner)], D[k.index(outer)], atol=1e-12)
         assert D[k.index("2.3"), 1] == pytest.approx(-997 * k.fapu.MNS0 / 1024)
+
+
+def test_a_closed_slit_with_coincident_lips_rigs_and_keeps_the_lips_apart():
+    """CANDIDE-3 style: the two lips' vertices coincide (gap 0), so 2.2/2.3, 2.6/2.8 and
+    2.7/2.9 sit on one spot. Their Delaunay sites are set apart into their own sides; each
+    FAP still moves its own point by exactly value x FAPU and topology keeps the lips apart."""
+    m = slit_face(3.0, "/", gap=0.0)
+    assert np.allclose(m.position("2.2"), m.position("2.3"))
+    rig = build_rig(m)
+    assert any("coincident vertices" in n for n in rig.notes)
+    _, _, info = skin_mesh(3.0, "/", 0.0)
+    V0 = m.skin.vertices
+    mns = rig.kinematics.fapu.MNS0 / 1024
+    for fap, fp, other in ((4, "2.2", "2.3"), (5, "2.3", "2.2")):
+        d = rig.pose({fap: 200})["skin"] - V0
+        move = d[m.feature_point(fp).vertex]
+        sign = -1.0 if fap == 4 else 1.0  # lower_t_midlip moves down, raise_b_midlip up
+        np.testing.assert_allclose(move, [0.0, sign * 200 * mns, 0.0], atol=1e-12)
+        assert not d[m.feature_point(other).vertex].any()
+    up = rig.pose({4: -200, 8: -200, 9: -200})["skin"] - V0
+    lo = rig.pose({5: -300, 10: -300, 11: -300})["skin"] - V0
+    assert not up[info["lower_lip"]].any() and not lo[info["upper_lip"]].any()

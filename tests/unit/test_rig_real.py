@@ -195,3 +195,19 @@ def test_open_jaw_barely_moves_the_red_lower_lip(generic):
         assert share.max() < 0.3 and share.mean() < 0.05, (m.name, share.max(), share.mean())
         for fp in ("2.3", "8.2", "2.8", "8.7"):
             assert not U[m.feature_point(fp).vertex].any(), (m.name, fp)
+
+
+def test_candide3_rigs_with_its_closed_mouth(third_party):
+    """CANDIDE-3 puts 2.2/2.3, 2.6/2.8 and 2.7/2.9 on coincident vertices (its mouth is a
+    closed slit); the rig sets their sites apart and each lip FAP moves its own point."""
+    from workbench.io import load_model
+
+    m = load_model(third_party("candide3", "candide3.wfm"))
+    rig = build_rig(m)
+    assert any("coincident vertices" in n for n in rig.notes)
+    V0 = m.skin.vertices
+    mns = rig.kinematics.fapu.MNS0 / 1024
+    d = rig.pose({5: -300})[m.skin.name] - V0  # raise_b_midlip down: the lower lip only
+    np.testing.assert_allclose(d[m.feature_point("2.3").vertex], [0, -300 * mns, 0],
+                               atol=1e-12 * m.size)
+    assert not d[m.feature_point("2.2").vertex].any()
