@@ -127,6 +127,10 @@ __all__ = ["DEFAULT_DEPTH", "DEFAULT_MARGIN", "Rig", "build_rig", "smoothstep"]
 DEFAULT_DEPTH = ("ES", 1.0)
 #: Default border margin: 0.1 MW0.
 DEFAULT_MARGIN = ("MW", 0.1)
+#: A FAPU base distance over the skin's bounding-box diagonal on the generic faces (ES0
+#: 62.2 / 376.6 mm on generic-a, MW0 46.8): stands in for a default when the model's own
+#: FAPU cannot be measured (Greta's FDP file has no pupils, so no ES0).
+FAPU_PER_SIZE = {"ES": 0.165, "MW": 0.124}
 #: Feature points where the contours on the two sides of a slit meet: the lip corners
 #: (inner and outer) and the eye corners.
 JUNCTIONS = frozenset({"2.4", "2.5", "8.3", "8.4", "3.7", "3.8", "3.11", "3.12"})
@@ -392,17 +396,28 @@ def _dilate(V: np.ndarray, pivot: np.ndarray, gaze: np.ndarray, irisd0: float,
 
 
 def _distance(model: FaceModel, kin: Kinematics, spec: tuple[str, float] | float | None,
-              default: tuple[str, float], what: str) -> float:
-    """A distance in model units from a number, a (FAPU, factor) pair or the default."""
+              default: tuple[str, float], what: str, notes: list[str]) -> float:
+    """A distance in model units from a number, a (FAPU, factor) pair or the default.
+
+    When the default's FAPU cannot be measured on the model, it is estimated from the
+    face size (:data:`FAPU_PER_SIZE`) and ``notes`` says so; a FAPU asked for
+    explicitly must be measurable.
+    """
+    given = spec is not None
     spec = default if spec is None else spec
     if isinstance(spec, tuple):
         name, factor = spec
         try:
             value = float(factor) * kin.fapu.base(name)
         except FeaturePointError as exc:
-            raise FeaturePointError(
-                f"model {model.name!r}: the {what} is {factor} {name}0, but {exc}; "
-                f"pass {what}= in model units") from None
+            if given or name not in FAPU_PER_SIZE:
+                raise FeaturePointError(
+                    f"model {model.name!r}: the {what} is {factor} {name}0, but {exc}; "
+                    f"pass {what}= in model units") from None
+            value = float(factor) * FAPU_PER_SIZE[name] * model.size
+            notes.append(f"{name}0 cannot be measured on this model: the {what} "
+                         f"({factor} {name}0) is taken as {value:.4g} model units, "
+                         f"{FAPU_PER_SIZE[name]} of the face size as on the generic faces")
     else:
         value = float(spec)
     if not (np.isfinite(value) and value > 0):
@@ -628,7 +643,8 @@ def build_rig(
     Raises
     ------
     FeaturePointError
-        A default distance needs a FAPU the model's points do not give.
+        An explicitly given (FAPU, factor) distance needs a FAPU the model's points do
+        not give (a default falls back to the face size, see :data:`FAPU_PER_SIZE`).
     WorkbenchError
         Sibson coordinates fail (coincident sites...) or a feature-point row is
         far from its unit row.
@@ -638,12 +654,12 @@ def build_rig(
     if metric not in ("length", "hops"):
         raise WorkbenchError(f"metric must be 'length' or 'hops', got {metric!r}")
     kin = kinematics(model, copy_lips=copy_lips)
-    depth_mu = _distance(model, kin, depth, DEFAULT_DEPTH, "depth")
-    margin_mu = _distance(model, kin, margin, DEFAULT_MARGIN, "margin")
+    notes: list[str] = []
+    depth_mu = _distance(model, kin, depth, DEFAULT_DEPTH, "depth", notes)
+    margin_mu = _distance(model, kin, margin, DEFAULT_MARGIN, "margin", notes)
     skin = model.skin
     V, F = skin.vertices, skin.faces
     n, K = len(V), len(kin.fp_ids)
-    notes: list[str] = []
 
     # Skin-bound feature points, grouped by vertex (one site per vertex).
     on_skin = [(i, fp) for i, fp in enumerate(model.feature_points.values())

@@ -436,12 +436,12 @@ def test_explicit_depth_and_fapu_pairs(coarse):
         build_rig(m, metric="geodesic")
 
 
-def test_missing_fapu_points_need_explicit_distances(coarse):
+def test_missing_fapu_points_explicit_distances_and_unsupported_faps(coarse):
     m = coarse.model
     fps = [fp for fp in m.feature_points.values() if fp.id not in ("3.5", "3.6")]
     bare = m.replace(feature_points=fps)
     with pytest.raises(FeaturePointError, match="depth="):
-        build_rig(bare)
+        build_rig(bare, depth=("ES", 1.0))
     r = build_rig(bare, depth=30.0)
     assert 23 in r.kinematics.unsupported or 37 in r.kinematics.unsupported
     assert any("FAP 37" in n for n in r.notes)
@@ -611,3 +611,19 @@ def test_a_closed_slit_with_coincident_lips_rigs_and_keeps_the_lips_apart():
     up = rig.pose({4: -200, 8: -200, 9: -200})["skin"] - V0
     lo = rig.pose({5: -300, 10: -300, 11: -300})["skin"] - V0
     assert not up[info["lower_lip"]].any() and not lo[info["upper_lip"]].any()
+
+
+def test_default_distances_fall_back_to_the_face_size_without_fapu():
+    """Greta-like: no pupils, so no ES0. The default depth (1 ES0) becomes 0.165 of the
+    face size, as on the generic faces, and the rig says so; asking for ES0 explicitly
+    still fails, naming it."""
+    from synthetic import blob_model
+
+    from workbench.rig import FAPU_PER_SIZE
+
+    m = blob_model()  # one pupil only: ES0 is unmeasurable
+    rig = build_rig(m)
+    assert rig.depth == pytest.approx(FAPU_PER_SIZE["ES"] * m.size)
+    assert any("ES0 cannot be measured" in n for n in rig.notes)
+    with pytest.raises(FeaturePointError, match="ES0"):
+        build_rig(m, depth=("ES", 1.0))
