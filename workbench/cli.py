@@ -419,7 +419,7 @@ def animate(
 ) -> None:
     """Play a .fap file on a model into an MP4 video or PNG frames (with a progress bar)."""
     from .datasets import resolve_model
-    from .fap import iter_held
+    from .fap import iter_held, iter_timed
     from .fapfile import open_fap
     from .render import animate as run_animate
     from .rig import build_rig
@@ -446,7 +446,7 @@ def animate(
                           "(--fps sets another)", stacklevel=1)
         run_animate(
             rig,
-            counted(iter_held(reader)),
+            counted(iter_timed(iter_held(reader))),
             output,
             fps=rate,
             size=wh,

@@ -416,6 +416,33 @@ def iter_held(frames: Iterable[FapFrame]) -> Iterator[FapFrame]:
         yield FapFrame(frame.number, current, held_mask, viseme, expression)
 
 
+def iter_timed(frames: Iterable[FapFrame]) -> Iterator[FapFrame]:
+    """One frame per frame number: the gaps a stream leaves are filled by holding.
+
+    A ``.fap`` file may skip frame numbers (frames 0, 5, 10 at 10 fps last one
+    second, not 0.3 s); a player at the file's frame rate needs a picture for
+    every number. Each missing number gets the latest frame before it again
+    (the hold rule in time), renumbered.
+
+    Parameters
+    ----------
+    frames
+        Held frames (:func:`iter_held`) with increasing numbers; consumed lazily.
+
+    Yields
+    ------
+    FapFrame
+        Frames numbered ``first, first + 1, ...`` up to the last one's number.
+    """
+    prev: FapFrame | None = None
+    for frame in frames:
+        if prev is not None:
+            for k in range(prev.number + 1, frame.number):
+                yield FapFrame(k, prev.values, prev.mask, prev.viseme, prev.expression)
+        yield frame
+        prev = frame
+
+
 def hold_values(frames: Iterable[FapFrame]) -> np.ndarray:
     """Low-level values of every frame after the hold rule.
 

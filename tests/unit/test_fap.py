@@ -296,3 +296,14 @@ def test_sequence_container():
     seq = FapSequence(FapStream("2.1", "demo", 25.0, 2, 0), frames)
     assert len(seq) == 2 and seq[1] == frames[1] and list(seq) == frames
     assert isinstance(seq.frames, tuple)
+
+
+def test_gaps_in_frame_numbers_are_held_in_time():
+    from workbench.fap import frame_from_values, iter_held, iter_timed
+
+    frames = [frame_from_values({"open_jaw": v}, number=n) for n, v in ((0, 100), (3, 400),
+                                                                         (4, 500))]
+    timed = list(iter_timed(iter_held(frames)))
+    assert [f.number for f in timed] == [0, 1, 2, 3, 4]
+    assert [f.values[3] for f in timed] == [100, 100, 100, 400, 500]
+    assert list(iter_timed([])) == []
