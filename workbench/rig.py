@@ -653,6 +653,10 @@ def build_rig(
         raise WorkbenchError(f"border must be 'smooth' or 'cut', got {border!r}")
     if metric not in ("length", "hops"):
         raise WorkbenchError(f"metric must be 'length' or 'hops', got {metric!r}")
+    if not model.feature_points:
+        raise FeaturePointError(
+            f"model {model.name!r} has no feature points: FAPs act through them, so there is "
+            "nothing to rig (give a feature-point file, e.g. NAME.fp.json or an Xface .fdp)")
     kin = kinematics(model, copy_lips=copy_lips)
     notes: list[str] = []
     depth_mu = _distance(model, kin, depth, DEFAULT_DEPTH, "depth", notes)

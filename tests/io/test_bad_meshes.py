@@ -1,4 +1,5 @@
-"""Every file of the bad OBJ, feature-point, Greta and CANDIDE corpora is refused properly.
+"""Every file of the bad OBJ, PLY, STL, feature-point, Greta and CANDIDE corpora is refused
+properly.
 
 Each expectation is (exception type, line or None, a fragment of the message);
 ``None`` means the problem belongs to the whole file (nothing to read, a
@@ -32,6 +33,9 @@ OBJ_CASES = {
     "crlf_bad_number.obj": (ParseError, 3, "a number in a vertex, found 'one'"),
     "empty.obj": (ParseError, None, "at least one 'v' line"),
     "no_vertices.obj": (ParseError, None, "at least one 'v' line"),
+    "no_faces.obj": (ParseError, None, "at least one face ('f' line), found '3 vertices and no "
+                     "faces'"),
+    "groups_no_faces.obj": (ParseError, None, "found '3 vertices and no faces'"),
     "index_out_of_range.obj": (ParseError, 5, "a v index in 1..3 (the file has 3 'v' lines), "
                                "found '9'"),
     "index_zero.obj": (ParseError, 4, "a non-zero index (OBJ counts from 1), found '0'"),
@@ -51,6 +55,97 @@ OBJ_CASES = {
                               "found 'nose'"),
     "meta_without_header.obj": (ParseError, 1, "'# facewb-meta 1' before metadata entries"),
     "meta_wrong_version.obj": (ParseError, 1, "'facewb-meta 1', found 'facewb-meta 2'"),
+}
+
+PLY_CASES = {
+    "empty.ply": (ParseError, None, "a PLY file ('ply' on the first line), found 'an empty "
+                  "file'"),
+    "garbage.ply": (ParseError, 1, "'ply' on the first line (a PLY file)"),
+    "not_ply.ply": (ParseError, 1, "'ply' on the first line (a PLY file), found 'solid cube'"),
+    "no_format.ply": (ParseError, 2, "the 'format' line before the elements"),
+    "bad_format.ply": (ParseError, 2, "'format ascii|binary_little_endian|binary_big_endian "
+                       "1.0', found 'format binary 1.0'"),
+    "bad_version.ply": (ParseError, 2, "PLY format version 1.0, found '2.0'"),
+    "bad_header_line.ply": (ParseError, 3, "a PLY header line (format, comment, obj_info, "
+                            "element, property or end_header), found 'vertices 3'"),
+    "bad_property.ply": (ParseError, 6, "found 'property flaot y'"),
+    "property_before_element.ply": (ParseError, 3, "an 'element' line before its properties"),
+    "no_end_header.ply": (ParseError, 4, "'end_header' closing the PLY header, found 'end of "
+                          "file'"),
+    "no_vertex_element.ply": (ParseError, None, "an 'element vertex' line in the PLY header"),
+    "no_z.ply": (ParseError, 4, "properties x, y and z of element 'vertex', found 'no z'"),
+    "no_vertices.ply": (ParseError, 4, "at least one vertex, found 'element vertex 0'"),
+    "float_indices.ply": (ParseError, 9, "an integer type for the face's vertex indices, "
+                          "found 'float'"),
+    "face_without_indices.ply": (ParseError, 8, "a list property 'vertex_indices' in element "
+                                 "'face'"),
+    "truncated.ply": (ParseError, 8, "1 'face' records as this line says, found '0 before the "
+                      "end of the file'"),
+    "truncated_vertices.ply": (ParseError, 4, "3 'vertex' records as this line says, found '2 "
+                               "before the end of the file'"),
+    "trailing_data.ply": (ParseError, 15, "the end of the file after the records the header "
+                          "declares, found '3 0 2 1'"),
+    "vertex_short_record.ply": (ParseError, 12, "3 values in a 'vertex' record (x y z), "
+                                "found '1 0'"),
+    "bad_number.ply": (ParseError, 12, "a number for property 'y' of element 'vertex', "
+                       "found 'abc'"),
+    "underscore_number.ply": (ParseError, 12, "a number for property 'x' of element 'vertex', "
+                              "found '1_0'"),
+    "nan_vertex.ply": (ParseError, 12, "finite x, y, z coordinates of vertex 1, "
+                       "found '1.0 nan 0.0'"),
+    "crlf_nan_vertex.ply": (ParseError, 13, "finite x, y, z coordinates of vertex 2, "
+                            "found 'inf 0.0 0.0'"),
+    "face_out_of_range.ply": (ParseError, 14, "vertex indices in 0..2 in face 0 (the file has 3 "
+                              "vertices), found '7'"),
+    "face_negative.ply": (ParseError, 14, "vertex indices in 0..2 in face 0 (the file has 3 "
+                          "vertices), found '-1'"),
+    "face_two_corners.ply": (ParseError, 14, "at least 3 vertex indices in face 0, found '2'"),
+    "face_list_short.ply": (ParseError, 14, "3 values in list property 'vertex_indices' of "
+                            "element 'face' as its length says, found '2'"),
+    "face_list_long.ply": (ParseError, 14, "the end of the 'face' record after its properties, "
+                           "found '2'"),
+    "face_index_not_integer.ply": (ParseError, 14, "an integer in list property "
+                                   "'vertex_indices' of element 'face', found '1.5'"),
+    "no_faces.ply": (ParseError, 8, "at least one face, found '3 vertices and no faces'"),
+    "degenerate_faces.ply": (ParseError, 8, "at least one face with 3 distinct vertices, "
+                             "found '2 degenerate faces'"),
+    "no_face_element.ply": (ParseError, None, "at least one face, found '3 vertices and no "
+                            "faces'"),
+    "binary_truncated.ply": (ParseError, 7, "2 'face' records as this line says, found 'the end "
+                             "of the file inside them'"),
+    "binary_trailing_data.ply": (ParseError, None, "the end of the file after the records the "
+                                 "header declares, found '3 more bytes'"),
+    "binary_face_out_of_range.ply": (ParseError, None, "vertex indices in 0..3 in face 1 (the "
+                                     "file has 4 vertices), found '4'"),
+    "binary_nan_vertex.ply": (ParseError, None, "finite x, y, z coordinates of vertex 2, "
+                              "found '1.0 nan 0.0'"),
+    "binary_negative_length.ply": (ParseError, None, "a list length of 0 or more in 'face' "
+                                   "record 1"),
+}
+
+_STL_KIND = "an ASCII STL ('solid' first) or a binary STL (84 bytes and 50 per triangle)"
+STL_CASES = {
+    "empty.stl": (ParseError, None, f"{_STL_KIND}, found 'an empty file'"),
+    "text.stl": (ParseError, None, f"{_STL_KIND}, found '19 bytes'"),
+    "garbage.stl": (ParseError, None, f"{_STL_KIND}, found '300 bytes, not 84 + 50 x "),
+    "binary_truncated.stl": (ParseError, None, f"{_STL_KIND}, found '164 bytes, not 84 + 50 x "
+                             "2'"),
+    "binary_solid_header_truncated.stl": (ParseError, None, f"{_STL_KIND}, found '177 bytes"),
+    "binary_no_triangles.stl": (ParseError, None, "at least one triangle, found 'no faces'"),
+    "binary_nan.stl": (ParseError, None, "finite vertex coordinates in triangle 1"),
+    "no_facets.stl": (ParseError, None, "at least one triangle, found 'no faces'"),
+    "ascii_truncated.stl": (ParseError, 11, "'endsolid' closing the solid opened at line 1, "
+                            "found 'end of file'"),
+    "ascii_no_endsolid.stl": (ParseError, 8, "'endsolid' closing the solid opened at line 1"),
+    "ascii_bad_number.stl": (ParseError, 5, "a number in an STL vertex, found 'x'"),
+    "ascii_nan.stl": (ParseError, 6, "a finite number in an STL vertex, found 'NaN'"),
+    "ascii_vertex_two_numbers.stl": (ParseError, 6, "'vertex x y z' (3 numbers), found "
+                                     "'vertex 0 1'"),
+    "ascii_quad_facet.stl": (ParseError, 8, "3 vertices in a facet (a triangle), found '4 "
+                             "vertices'"),
+    "ascii_missing_outer_loop.stl": (ParseError, 3, "'outer loop', found 'vertex 0 0 0'"),
+    "ascii_garbage_after_endsolid.stl": (ParseError, 10, "'solid NAME' or the end of the file, "
+                                         "found 'hello'"),
 }
 
 POINTS_CASES = {
@@ -156,6 +251,8 @@ def _greta_model() -> FaceModel:
 
 READERS = {
     "obj": (OBJ_CASES, read_mesh),
+    "ply": (PLY_CASES, read_mesh),
+    "stl": (STL_CASES, read_mesh),
     "points": (POINTS_CASES, lambda p: read_points(p, _points_model())),
     "greta": (GRETA_CASES, lambda p: read_greta(p) if p.suffix == ".vtx"
               else read_greta_points(p, _greta_model())),

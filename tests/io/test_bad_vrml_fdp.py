@@ -48,6 +48,8 @@ VRML_CASES = {
     "bad_rotation_number.wrl": (ParseError, 3, "a finite number for Transform rotation, "
                                 "found 'inf'"),
     "no_faceset.wrl": (ParseError, None, "at least one IndexedFaceSet with coordinates"),
+    "no_faces.wrl": (ParseError, None, "at least one face in the IndexedFaceSets' coordIndex, "
+                     "found '3 points and no faces'"),
     "meta_bad_entry.wrl": (ParseError, 3, "facewb-meta entries of key=value words, "
                            "found 'model name'"),
     "meta_bad_pivot.wrl": (ParseError, 2, "a pivot of 3 numbers x,y,z for part face-FACES"),

@@ -148,10 +148,12 @@ def test_gzip_compressed_file(tmp_path):
 
 
 def test_single_bare_value_mf_fields(tmp_path):
+    # a second shape with a face: a file whose shapes have no face at all is refused
     m = _read(tmp_path, "Shape { geometry IndexedFaceSet { coord Coordinate { point 1 2 3 } "
-                        "coordIndex 0 } }")
-    np.testing.assert_array_equal(m.skin.vertices, [[1, 2, 3]])
-    assert m.skin.n_faces == 0
+                        "coordIndex 0 } } " + _shape("0 0 0, 9 0 0, 0 9 0", "0 1 2"))
+    bare = m.parts["shape_0"]
+    np.testing.assert_array_equal(bare.vertices, [[1, 2, 3]])
+    assert bare.n_faces == 0
 
 
 # -- polygons ----------------------------------------------------------------

@@ -33,7 +33,7 @@ Vertex ``i`` of a single-part model is the ``(i+1)``-th ``v`` line, always.
 
 Malformed numbers, non-finite coordinates, indices out of range or zero, faces
 with fewer than three corners: :class:`~workbench.errors.ParseError` with the
-line.
+line; a file with no ``v`` line or no face: a ParseError naming the file.
 
 Writing OBJ and the metadata comments
 -------------------------------------
@@ -53,18 +53,41 @@ Other tools see plain comments. Feature points are not written here
 
 PLY and STL
 -----------
-Read through PyVista/VTK (meshio is not a dependency), triangulated, as one
-part named ``mesh``. PLY keeps its vertex order (VTK's PLY reader does not
-reorder) and RGB vertex colours. STL stores every triangle with its own three
-corners, so exactly equal corner positions are merged (in order of first
-appearance) and a note says how many were merged.
+Both have their own parsers (as strict as the OBJ one, and quiet: VTK's
+readers log to the terminal and lose the line numbers), giving one part named
+``mesh`` with role skin.
+
+- PLY: ``ascii``, ``binary_little_endian`` or ``binary_big_endian`` 1.0; the
+  header must start with ``ply``, have a ``format`` line and end with
+  ``end_header``; every element's records must be in the body, nothing after
+  them (ASCII records one per line, so errors give the line). Element
+  ``vertex`` needs ``x y z``; ``red green blue`` become vertex colours
+  (``uchar`` divided by 255). Element ``face`` needs the list
+  ``vertex_indices`` (or ``vertex_index``) with indices in ``0..n-1``;
+  faces are triangulated by the rules of :mod:`workbench.io.vrml` (convex
+  polygons as fans from their first corner, non-convex ones by ear clipping
+  in their plane, faces with fewer than 3 distinct vertices dropped; notes
+  count them).
+  Vertex order is the file's. Other elements and properties are read past
+  and dropped.
+- STL: binary when the size is exactly 84 + 50 bytes per triangle (the
+  80-byte header may begin with ``solid``), else ASCII ``solid`` /
+  ``facet normal`` / ``outer loop`` / 3 ``vertex`` / ``endloop`` /
+  ``endfacet`` / ``endsolid`` (several solids allowed). Every triangle has
+  its own corners, so exactly equal corner positions are merged (in order of
+  first appearance) and a note says how many.
+
+No vertex, no face, non-finite coordinates, a truncated body:
+:class:`~workbench.errors.ParseError` naming the file (and the line in ASCII
+files).
 """
 
 from __future__ import annotations
 
+import io
 import math
 import re
-import warnings
+import struct
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from os import PathLike
@@ -283,6 +306,8 @@ def _parse_obj(path: Path) -> _Obj:
                              f"{counts[k]} '{kind}' lines)", tok)
     if n == 0:
         raise ParseError(path, None, "at least one 'v' line")
+    if not obj.faces:
+        raise ParseError(path, None, "at least one face ('f' line)", f"{n} vertices and no faces")
     return obj
 
 
@@ -296,7 +321,14 @@ def _colors(rows: list[tuple[float, float, float] | None], name: str,
     if any(c is None for c in rows):
         notes.append(f"{name}: only some vertices have colours; colours ignored")
         return None
-    C = np.array(rows, dtype=np.float64)
+    return _color_scale(np.array(rows, dtype=np.float64), name, notes)
+
+
+def _color_scale(C: np.ndarray, name: str, notes: list[str]) -> np.ndarray | None:
+    """(n, 3) colours in [0, 1]: as given, or divided by 255 when any exceeds 1."""
+    if not np.isfinite(C).all():
+        notes.append(f"{name}: non-finite vertex colours; colours ignored")
+        return None
     if C.max() > 1.0:
         notes.append(f"{name}: vertex colours above 1 read as 0-255 and divided by 255")
         C = C / 255.0
@@ -445,54 +477,567 @@ def read_obj(path: str | PathLike[str]) -> FaceModel:
     return _build_obj(path, _parse_obj(path))
 
 
-# -- PLY / STL ---------------------------------------------------------------
+# -- PLY / STL: common -------------------------------------------------------
 
 
-def _read_vtk(path: Path, fmt: str) -> FaceModel:
-    import pyvista as pv
+def _read_bytes(path: Path) -> bytes:
+    try:
+        return path.read_bytes()
+    except FileNotFoundError:
+        raise WorkbenchError(f"{path}: no such file") from None
+    except OSError as e:
+        raise WorkbenchError(f"{path}: cannot read ({e.strerror})") from None
 
-    if not path.exists():
-        raise WorkbenchError(f"{path}: no such file")
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        try:
-            mesh = pv.read(path)
-        except Exception as e:  # VTK/PyVista raise assorted types for unreadable files
-            raise ParseError(path, None, f"a readable {fmt} file", str(e)) from None
-    problem = next((str(w.message) for w in caught if "error" in str(w.message).lower()), None)
-    if not isinstance(mesh, pv.PolyData) or mesh.n_points == 0 or problem:
-        found = problem.splitlines()[0] if problem else f"{getattr(mesh, 'n_points', 0)} points"
-        raise ParseError(path, None, f"a readable {fmt} mesh with at least one vertex", found)
-    notes: list[str] = []
-    tri = mesh if mesh.is_all_triangles else mesh.triangulate()
-    if tri is not mesh:
-        notes.append("polygons triangulated by VTK")
-    if tri.n_points != mesh.n_points:
-        raise ParseError(path, None, "triangulation that keeps the vertices")
-    V = np.array(mesh.points, dtype=np.float64)
-    flat = np.asarray(tri.faces, dtype=np.int64)
-    F = flat.reshape(-1, 4)[:, 1:] if flat.size else np.zeros((0, 3), np.int64)
-    colors = None
-    for key in ("RGB", "RGBA"):
-        if key in mesh.point_data:
-            C = np.asarray(mesh.point_data[key], dtype=np.float64)[:, :3]
-            colors = C / 255.0 if C.max() > 1.0 else C
-            break
-    if fmt == "STL":
-        _, first, inverse = np.unique(V, axis=0, return_index=True, return_inverse=True)
-        order = np.argsort(first, kind="stable")
-        rank = np.empty(len(order), dtype=np.int64)
-        rank[order] = np.arange(len(order))
-        V = V[first[order]]
-        F = rank[inverse.reshape(-1)][F]
-        notes.append(f"STL triangle corners with equal coordinates merged: {3 * len(F)} "
-                     f"corners -> {len(V)} vertices")
-    if not np.isfinite(V).all():
-        k = int(np.flatnonzero(~np.isfinite(V).all(axis=1))[0])
-        raise ParseError(path, None, "finite vertex coordinates", f"vertex {k}: {V[k]}")
-    part = Part(_DEFAULT_NAME, V, F, role="skin", vertex_colors=colors)
+
+def _mesh_model(path: Path, fmt: str, V: np.ndarray, F: np.ndarray,
+                colors: np.ndarray | None, notes: list[str]) -> FaceModel:
+    try:
+        part = Part(_DEFAULT_NAME, V, F, role="skin", vertex_colors=colors)
+    except ModelError as e:  # checked above; this names the file if a check was missed
+        raise ParseError(path, None, "a consistent mesh", str(e)) from None
     return FaceModel([part], {}, name=path.stem,
-                     provenance=Provenance(str(path), fmt.lower(), tuple(notes)))
+                     provenance=Provenance(str(path), fmt, tuple(notes)))
+
+
+# -- PLY ---------------------------------------------------------------------
+
+_PLY_TYPES = {
+    "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1",
+    "short": "i2", "int16": "i2", "ushort": "u2", "uint16": "u2",
+    "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
+    "float": "f4", "float32": "f4", "double": "f8", "float64": "f8",
+}
+_PLY_FORMATS = {"ascii": "", "binary_little_endian": "<", "binary_big_endian": ">"}
+_PLY_STRUCT = {"i1": "b", "u1": "B", "i2": "h", "u2": "H", "i4": "i", "u4": "I",
+               "f4": "f", "f8": "d"}
+_PLY_FACE_LISTS = ("vertex_indices", "vertex_index")
+_PLY_PROPERTY = ("'property TYPE NAME' or 'property list LENGTH_TYPE TYPE NAME' (types char, "
+                 "uchar, short, ushort, int, uint, float, double)")
+_PLY_NOT_NUMBER = re.compile(r"[^\s0-9.eE+-]")
+
+
+@dataclass
+class _PlyProperty:
+    name: str
+    dtype: str  # numpy type code of the value(s)
+    length: str | None  # numpy type code of a list's length; None for a scalar
+    line: int
+    type: str  # the value type as the header names it
+
+
+@dataclass
+class _PlyElement:
+    name: str
+    count: int
+    line: int
+    props: list[_PlyProperty] = field(default_factory=list)
+
+
+@dataclass
+class _PlyBody:
+    """One element's records: scalar columns, lists as (lengths, values), record lines."""
+
+    scalars: dict[str, np.ndarray]
+    lists: dict[str, tuple[np.ndarray, np.ndarray]]
+    lines: np.ndarray | None  # 1-based line of each record; ASCII only
+
+
+def _ply_header(path: Path, data: bytes) -> tuple[str, list[_PlyElement], int, int]:
+    """(format, elements, byte offset of the body, number of header lines)."""
+    if not data:
+        raise ParseError(path, None, "a PLY file ('ply' on the first line)", "an empty file")
+    fmt: str | None = None
+    elements: list[_PlyElement] = []
+    pos = line = 0
+    while True:
+        if pos >= len(data):
+            raise ParseError(path, line, "'end_header' closing the PLY header", "end of file")
+        end = data.find(b"\n", pos)
+        end = len(data) if end < 0 else end
+        text = data[pos:end].rstrip(b"\r").decode("utf-8", "replace")
+        pos, line = end + 1, line + 1
+        words = text.split()
+        if line == 1:
+            if text.strip() != "ply":
+                raise ParseError(path, 1, "'ply' on the first line (a PLY file)",
+                                 text.strip()[:40] or "an empty line")
+            continue
+        if not words or words[0] in ("comment", "obj_info"):
+            continue
+        kw = words[0]
+        if kw == "format":
+            if fmt is not None:
+                raise ParseError(path, line, "one 'format' line", text)
+            if len(words) != 3 or words[1] not in _PLY_FORMATS:
+                raise ParseError(path, line, "'format ascii|binary_little_endian|"
+                                 "binary_big_endian 1.0'", text)
+            if words[2] not in ("1.0", "1"):
+                raise ParseError(path, line, "PLY format version 1.0", words[2])
+            fmt = words[1]
+        elif kw == "element":
+            if fmt is None:
+                raise ParseError(path, line, "the 'format' line before the elements", text)
+            if len(words) != 3 or not (words[2].isascii() and words[2].isdigit()):
+                raise ParseError(path, line, "'element NAME COUNT' with a count of 0 or more",
+                                 text)
+            if any(e.name == words[1] for e in elements):
+                raise ParseError(path, line, f"element {words[1]!r} declared once", text)
+            elements.append(_PlyElement(words[1], int(words[2]), line))
+        elif kw == "property":
+            if not elements:
+                raise ParseError(path, line, "an 'element' line before its properties", text)
+            if len(words) == 3 and words[1] in _PLY_TYPES:
+                prop = _PlyProperty(words[2], _PLY_TYPES[words[1]], None, line, words[1])
+            elif (len(words) == 5 and words[1] == "list" and words[2] in _PLY_TYPES
+                  and words[3] in _PLY_TYPES):
+                if _PLY_TYPES[words[2]][0] == "f":
+                    raise ParseError(path, line, "an integer type for a list length", words[2])
+                prop = _PlyProperty(words[4], _PLY_TYPES[words[3]], _PLY_TYPES[words[2]], line,
+                                    words[3])
+            else:
+                raise ParseError(path, line, _PLY_PROPERTY, text)
+            e = elements[-1]
+            if any(p.name == prop.name for p in e.props):
+                raise ParseError(path, line, f"each property of element {e.name!r} once",
+                                 prop.name)
+            e.props.append(prop)
+        elif kw == "end_header":
+            if fmt is None:
+                raise ParseError(path, line, "a 'format' line before 'end_header'", text)
+            return fmt, elements, pos, line
+        else:
+            raise ParseError(path, line, "a PLY header line (format, comment, obj_info, "
+                             "element, property or end_header)", text)
+
+
+def _ply_short(path: Path, e: _PlyElement, got: str) -> ParseError:
+    return ParseError(path, e.line, f"{e.count} {e.name!r} records as this line says", got)
+
+
+def _ply_numbers(tokens: list[str], dtype: str) -> tuple[np.ndarray | None, int]:
+    """ASCII tokens as numbers of PLY type ``dtype``, or (None, index of the first bad one)."""
+    integer = dtype[0] != "f"
+    kind = np.int64 if integer else np.float64
+    if tokens and not _PLY_NOT_NUMBER.search(" ".join(tokens)):
+        try:
+            return np.array(tokens).astype(kind), -1
+        except (ValueError, OverflowError):
+            pass
+    for j, t in enumerate(tokens):  # the slow path finds the culprit (or allows nan/inf)
+        if integer:
+            if not (_INT.fullmatch(t) and abs(int(t)) < 2**63):
+                return None, j
+        elif not (_FLOAT.fullmatch(t) or _NONFINITE.fullmatch(t)):
+            return None, j
+    return np.array(tokens, dtype=kind), -1
+
+
+def _ply_table(e: _PlyElement, chunk: list[tuple[int, str]],
+               lines: np.ndarray) -> _PlyBody | None:
+    """Fast path: the element as one numeric table (plain numbers, the same list lengths in
+    every record, integers where the type says); None when it is not, and the token by
+    token reader then finds the problem and its line."""
+    if not chunk:
+        return None
+    block = "\n".join(s for _, s in chunk)
+    if _PLY_NOT_NUMBER.search(block):
+        return None
+    try:
+        A = np.loadtxt(io.StringIO(block), dtype=np.float64, ndmin=2, comments=None)
+    except ValueError:
+        return None
+    body = _PlyBody({}, {}, lines)
+    j = 0
+    for p in e.props:
+        if j >= A.shape[1]:
+            return None
+        if p.length is None:
+            col = A[:, j]
+            j += 1
+        else:
+            c = A[0, j]
+            if not (c >= 0 and c == int(c) and (A[:, j] == c).all()):
+                return None
+            c = int(c)
+            col = A[:, j + 1:j + 1 + c].ravel()
+            j += 1 + c
+        if p.dtype[0] != "f":
+            if not (np.abs(col) < 2**53).all() or (col != np.round(col)).any():
+                return None
+            col = col.astype(np.int64)
+        if p.length is None:
+            body.scalars[p.name] = col
+        else:
+            body.lists[p.name] = (np.full(len(A), c, dtype=np.int64), col)
+    return body if j == A.shape[1] else None
+
+
+def _ply_ascii_element(path: Path, e: _PlyElement, chunk: list[tuple[int, str]]) -> _PlyBody:
+    lines = np.array([ln for ln, _ in chunk], dtype=np.int64)
+    fast = _ply_table(e, chunk, lines)
+    if fast is not None:
+        return fast
+    rows = [s.split() for _, s in chunk]
+    what = {p.name: f"property {p.name!r} of element {e.name!r}" for p in e.props}
+    scal_tok: dict[str, list[str]] = {p.name: [] for p in e.props if p.length is None}
+    list_tok: dict[str, list[str]] = {p.name: [] for p in e.props if p.length is not None}
+    lens: dict[str, list[int]] = {p.name: [] for p in e.props if p.length is not None}
+    if not list_tok:  # a table of scalars: the width check alone, then columns at once
+        width = len(e.props)
+        for (ln, s), t in zip(chunk, rows, strict=True):
+            if len(t) != width:
+                raise ParseError(path, ln, f"{width} values in a {e.name!r} record ("
+                                 + " ".join(p.name for p in e.props) + ")", s.strip())
+        for i, p in enumerate(e.props):
+            scal_tok[p.name] = [t[i] for t in rows]
+    else:
+        for (ln, _), t in zip(chunk, rows, strict=True):
+            i = 0
+            for p in e.props:
+                if i >= len(t):
+                    raise ParseError(path, ln, f"a value for {what[p.name]}", "end of line")
+                if p.length is None:
+                    scal_tok[p.name].append(t[i])
+                    i += 1
+                    continue
+                if not (t[i].isascii() and t[i].isdigit()):
+                    raise ParseError(path, ln, f"the length of list {what[p.name]} (an "
+                                     "integer, 0 or more)", t[i])
+                c = int(t[i])
+                if i + 1 + c > len(t):
+                    raise ParseError(path, ln, f"{c} values in list {what[p.name]} as its "
+                                     "length says", f"{len(t) - i - 1}")
+                lens[p.name].append(c)
+                list_tok[p.name].extend(t[i + 1:i + 1 + c])
+                i += 1 + c
+            if i != len(t):
+                raise ParseError(path, ln, f"the end of the {e.name!r} record after its "
+                                 "properties", " ".join(t[i:]))
+    body = _PlyBody({}, {}, lines)
+    for p in e.props:
+        a_number = "a number" if p.dtype[0] == "f" else "an integer"
+        if p.length is None:
+            arr, bad = _ply_numbers(scal_tok[p.name], p.dtype)
+            if arr is None:
+                raise ParseError(path, int(lines[bad]), f"{a_number} for {what[p.name]}",
+                                 scal_tok[p.name][bad])
+            body.scalars[p.name] = arr
+        else:
+            L = np.array(lens[p.name], dtype=np.int64)
+            arr, bad = _ply_numbers(list_tok[p.name], p.dtype)
+            if arr is None:
+                k = int(np.searchsorted(np.cumsum(L), bad, side="right"))
+                raise ParseError(path, int(lines[k]), f"{a_number} in list {what[p.name]}",
+                                 list_tok[p.name][bad])
+            body.lists[p.name] = (L, arr)
+    return body
+
+
+def _ply_ascii(path: Path, body: bytes, first_line: int,
+               elements: list[_PlyElement]) -> dict[str, _PlyBody]:
+    # records are read one per line, as every PLY writer puts them
+    text = body.decode("utf-8", "replace")  # anything not ASCII fails as a number, with its line
+    rows = [(i, s) for i, s in enumerate(text.split("\n"), start=first_line) if s.strip()]
+    out: dict[str, _PlyBody] = {}
+    k = 0
+    for e in elements:
+        chunk = rows[k:k + e.count]
+        if len(chunk) < e.count:
+            raise _ply_short(path, e, f"{len(chunk)} before the end of the file")
+        k += e.count
+        out[e.name] = _ply_ascii_element(path, e, chunk)
+    if k < len(rows):
+        ln, s = rows[k]
+        raise ParseError(path, ln, "the end of the file after the records the header declares",
+                         s.strip())
+    return out
+
+
+def _ply_binary_element(path: Path, data: bytes, offset: int, order: str,
+                        e: _PlyElement) -> tuple[_PlyBody, int]:
+    body = _PlyBody({}, {}, None)
+    # Fast path: one structured read, with list lengths taken from the first record
+    # (all 3 in a triangle mesh); used only when every record has those lengths.
+    fields: list[tuple] = []
+    pos = offset
+    for p in e.props:
+        size = np.dtype(p.dtype).itemsize
+        if p.length is None:
+            fields.append((p.name, order + p.dtype))
+            pos += size
+            continue
+        ldt = np.dtype(order + p.length)
+        if pos + ldt.itemsize > len(data):
+            raise _ply_short(path, e, "the end of the file inside them")
+        c = max(int(np.frombuffer(data, ldt, 1, pos)[0]), 0)
+        fields += [("#" + p.name, ldt), (p.name, order + p.dtype, (c,))]
+        pos += ldt.itemsize + c * size
+    dt = np.dtype(fields)
+    end = offset + e.count * dt.itemsize
+    if e.count == 0 or end <= len(data):
+        rec = np.frombuffer(data, dt, e.count, offset)
+        lists = [p for p in e.props if p.length is not None]
+        if all((rec["#" + p.name] == dt[p.name].shape[0]).all() for p in lists):
+            for p in e.props:
+                if p.length is None:
+                    body.scalars[p.name] = rec[p.name].astype(p.dtype)
+                else:
+                    L = np.full(e.count, dt[p.name].shape[0], dtype=np.int64)
+                    body.lists[p.name] = (L, rec[p.name].reshape(-1).astype(p.dtype))
+            return body, end
+    # lists of varying lengths: record by record
+    scal: dict[str, list] = {p.name: [] for p in e.props if p.length is None}
+    vals: dict[str, list] = {p.name: [] for p in e.props if p.length is not None}
+    lens: dict[str, list[int]] = {p.name: [] for p in e.props if p.length is not None}
+    pos = offset
+    try:
+        for k in range(e.count):
+            for p in e.props:
+                code = order + _PLY_STRUCT[p.dtype]
+                if p.length is None:
+                    scal[p.name].append(struct.unpack_from(code, data, pos)[0])
+                    pos += struct.calcsize(code)
+                    continue
+                lcode = order + _PLY_STRUCT[p.length]
+                (c,) = struct.unpack_from(lcode, data, pos)
+                if c < 0:
+                    raise ParseError(path, None, f"a list length of 0 or more in {e.name!r} "
+                                     f"record {k}, property {p.name!r}", str(c))
+                pos += struct.calcsize(lcode)
+                vals[p.name].extend(struct.unpack_from(f"{order}{c}{_PLY_STRUCT[p.dtype]}",
+                                                       data, pos))
+                pos += c * struct.calcsize(code)
+                lens[p.name].append(c)
+    except struct.error:
+        raise _ply_short(path, e, "the end of the file inside them") from None
+    for p in e.props:
+        if p.length is None:
+            body.scalars[p.name] = np.array(scal[p.name], dtype=p.dtype)
+        else:
+            body.lists[p.name] = (np.array(lens[p.name], dtype=np.int64),
+                                  np.array(vals[p.name], dtype=p.dtype))
+    return body, pos
+
+
+def _ply_binary(path: Path, data: bytes, offset: int, order: str,
+                elements: list[_PlyElement]) -> dict[str, _PlyBody]:
+    out: dict[str, _PlyBody] = {}
+    for e in elements:
+        out[e.name], offset = _ply_binary_element(path, data, offset, order, e)
+    if offset != len(data):
+        raise ParseError(path, None, "the end of the file after the records the header declares",
+                         f"{len(data) - offset} more bytes")
+    return out
+
+
+def _ply_triangles(V: np.ndarray, lengths: np.ndarray, idx: np.ndarray,
+                   notes: list[str]) -> np.ndarray:
+    """Triangles of the PLY faces (validated index lists), by the VRML reader's polygon rules."""
+    from .vrml import _PolyStats, _triangulate  # one triangulation for every format
+
+    stats = _PolyStats()
+    # as a VRML coordIndex: each polygon followed by -1
+    F = _triangulate(np.insert(idx, np.cumsum(lengths), -1), V, stats)
+    if stats.degenerate:
+        notes.append(f"dropped {stats.degenerate} degenerate face(s) (fewer than 3 distinct "
+                     "vertices)")
+    if stats.fanned or stats.clipped:
+        msg = (f"triangulated {stats.fanned} convex polygon(s) as fans and {stats.clipped} "
+               "non-convex one(s) by ear clipping")
+        if stats.self_intersecting:
+            msg += f" ({stats.self_intersecting} self-intersecting, fanned)"
+        notes.append(msg)
+    return F
+
+
+def _read_ply(path: Path) -> FaceModel:
+    data = _read_bytes(path)
+    fmt, elements, offset, n_header = _ply_header(path, data)
+    by_name = {e.name: e for e in elements}
+    ve = by_name.get("vertex")
+    if ve is None:
+        raise ParseError(path, None, "an 'element vertex' line in the PLY header")
+    scalar = {p.name: p for p in ve.props if p.length is None}
+    missing = [a for a in "xyz" if a not in scalar]
+    if missing:
+        raise ParseError(path, ve.line, "properties x, y and z of element 'vertex'",
+                         "no " + ", ".join(missing))
+    fe = by_name.get("face")
+    fprop = None
+    if fe is not None:
+        fprop = next((p for p in fe.props if p.length is not None and p.name in _PLY_FACE_LISTS),
+                     None)
+        if fprop is None:
+            raise ParseError(path, fe.line, "a list property 'vertex_indices' in element 'face'")
+        if fprop.dtype[0] == "f":
+            raise ParseError(path, fprop.line, "an integer type for the face's vertex indices",
+                             fprop.type)
+    if fmt == "ascii":
+        body = _ply_ascii(path, data[offset:], n_header + 1, elements)
+    else:
+        body = _ply_binary(path, data, offset, _PLY_FORMATS[fmt], elements)
+    if ve.count == 0:
+        raise ParseError(path, ve.line, "at least one vertex", "element vertex 0")
+    vb = body["vertex"]
+    V = np.column_stack([vb.scalars[a] for a in "xyz"]).astype(np.float64)
+    bad = ~np.isfinite(V).all(axis=1)
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        raise ParseError(path, None if vb.lines is None else int(vb.lines[k]),
+                         f"finite x, y, z coordinates of vertex {k}",
+                         " ".join(str(c) for c in V[k]))
+    if fe is None or fe.count == 0:
+        raise ParseError(path, None if fe is None else fe.line, "at least one face",
+                         f"{len(V)} vertices and no faces")
+    fb = body["face"]
+    L, idx = fb.lists[fprop.name]
+    idx = idx.astype(np.int64)
+
+    def face_line(k: int) -> int | None:
+        return None if fb.lines is None else int(fb.lines[k])
+
+    few = np.flatnonzero(L < 3)
+    if few.size:
+        k = int(few[0])
+        raise ParseError(path, face_line(k), f"at least 3 vertex indices in face {k}",
+                         str(int(L[k])))
+    out = np.flatnonzero((idx < 0) | (idx >= len(V)))
+    if out.size:
+        k = int(np.searchsorted(np.cumsum(L), out[0], side="right"))
+        raise ParseError(path, face_line(k), f"vertex indices in 0..{len(V) - 1} in face {k} "
+                         f"(the file has {len(V)} vertices)", str(int(idx[out[0]])))
+    notes: list[str] = []
+    F = _ply_triangles(V, L, idx, notes)
+    if len(F) == 0:
+        raise ParseError(path, fe.line, "at least one face with 3 distinct vertices",
+                         f"{fe.count} degenerate faces")
+    colors = None
+    if all(c in scalar for c in ("red", "green", "blue")):
+        C = np.column_stack([vb.scalars[c] for c in ("red", "green", "blue")]).astype(np.float64)
+        if scalar["red"].dtype == "u1":
+            colors = C / 255.0
+        else:
+            colors = _color_scale(C, _DEFAULT_NAME, notes)
+    others = [f"{e.name} x{e.count}" for e in elements if e.name not in ("vertex", "face")]
+    if others:
+        notes.append("PLY elements ignored: " + ", ".join(others))
+    return _mesh_model(path, "ply", V, F, colors, notes)
+
+
+# -- STL ---------------------------------------------------------------------
+
+_STL_EXPECT = {
+    "file": "'solid NAME' or the end of the file",
+    "solid": "'facet normal nx ny nz' or 'endsolid'",
+    "facet": "'outer loop'",
+    "loop": "'vertex x y z' or 'endloop'",
+    "endloop": "'endfacet'",
+}
+
+
+# the 21 words of one facet; None where a number goes
+_STL_FACET = ("facet", "normal", None, None, None, "outer", "loop",
+              *(("vertex", None, None, None) * 3), "endloop", "endfacet")
+_STL_WORDS = [k for k, w in enumerate(_STL_FACET) if w is not None]
+_STL_VERTEX = [k for k, w in enumerate(_STL_FACET) if w is None and k > 4]
+
+
+def _stl_ascii_table(text: str) -> np.ndarray | None:
+    """Fast path: one solid of facets in lower-case words with plain numbers; None when
+    it is not (the line by line reader then finds the problem and its line)."""
+    head, _, rest = text.partition("\n")
+    rest = rest.rstrip()
+    cut = rest.rfind("\n") + 1
+    if head.split()[:1] != ["solid"] or rest[cut:].split()[:1] != ["endsolid"]:
+        return None
+    words = rest[:cut].split()
+    n = len(_STL_FACET)
+    if not words or len(words) % n:
+        return None
+    if any(set(words[k::n]) != {_STL_FACET[k]} for k in _STL_WORDS):
+        return None
+    cols = [words[k::n] for k in _STL_VERTEX]
+    if any(_PLY_NOT_NUMBER.search(" ".join(c)) for c in cols):
+        return None
+    try:
+        return np.column_stack([np.array(c, dtype=np.float64) for c in cols]).reshape(-1, 3, 3)
+    except ValueError:
+        return None
+
+
+def _stl_ascii(path: Path, data: bytes) -> np.ndarray:
+    """(m, 3, 3) triangle corners of an ASCII STL (several solids allowed)."""
+    fast = _stl_ascii_table(data.decode("utf-8", "replace"))
+    if fast is not None:
+        return fast
+    corners: list[tuple[float, ...]] = []
+    state, opened, n_loop, last = "file", 0, 0, 0
+    for line, raw in enumerate(data.decode("utf-8", "replace").split("\n"), start=1):
+        t = raw.split()
+        if not t:
+            continue
+        last = line
+        kw = t[0].lower()
+        if state == "loop" and kw == "vertex":
+            if len(t) != 4:
+                raise ParseError(path, line, "'vertex x y z' (3 numbers)", raw.strip())
+            corners.append(tuple(_float(path, line, s, "an STL vertex") for s in t[1:]))
+            n_loop += 1
+        elif state == "solid" and kw == "facet" and len(t) >= 2 and t[1].lower() == "normal":
+            state = "facet"
+        elif state == "facet" and kw == "outer" and len(t) == 2 and t[1].lower() == "loop":
+            state, n_loop = "loop", 0
+        elif state == "loop" and kw == "endloop":
+            if n_loop != 3:
+                raise ParseError(path, line, "3 vertices in a facet (a triangle)",
+                                 f"{n_loop} vertices")
+            state = "endloop"
+        elif state == "endloop" and kw == "endfacet":
+            state = "solid"
+        elif state == "file" and kw == "solid":
+            state, opened = "solid", line
+        elif state == "solid" and kw == "endsolid":
+            state = "file"
+        else:
+            raise ParseError(path, line, _STL_EXPECT[state], raw.strip())
+    if state != "file":
+        raise ParseError(path, last, f"'endsolid' closing the solid opened at line {opened}",
+                         "end of file")
+    return np.array(corners, dtype=np.float64).reshape(-1, 3, 3)
+
+
+def _read_stl(path: Path) -> FaceModel:
+    data = _read_bytes(path)
+    n = int.from_bytes(data[80:84], "little") if len(data) >= 84 else -1
+    if n >= 0 and len(data) == 84 + 50 * n:  # binary (its 80-byte header may say "solid")
+        rec = np.frombuffer(data, np.dtype([("normal", "<f4", 3), ("v", "<f4", (3, 3)),
+                                            ("attr", "<u2")]), n, 84)
+        T = rec["v"].astype(np.float64)
+        bad = ~np.isfinite(T).all(axis=(1, 2))
+        if bad.any():
+            k = int(np.flatnonzero(bad)[0])
+            raise ParseError(path, None, f"finite vertex coordinates in triangle {k}",
+                             " ".join(str(c) for c in T[k].ravel()))
+    elif data[:1024].lstrip()[:5].lower() == b"solid" and b"\0" not in data:
+        T = _stl_ascii(path, data)
+    else:
+        found = "an empty file" if not data else f"{len(data)} bytes"
+        if n >= 0:
+            found += f", not 84 + 50 x {n}"
+        raise ParseError(path, None, "an ASCII STL ('solid' first) or a binary STL (84 bytes "
+                         "and 50 per triangle)", found)
+    if len(T) == 0:
+        raise ParseError(path, None, "at least one triangle", "no faces")
+    V = T.reshape(-1, 3)
+    # every triangle has its own corners: merge equal ones, in order of first appearance
+    _, first, inverse = np.unique(V, axis=0, return_index=True, return_inverse=True)
+    order = np.argsort(first, kind="stable")
+    rank = np.empty(len(order), dtype=np.int64)
+    rank[order] = np.arange(len(order))
+    F = rank[inverse.reshape(-1)].reshape(-1, 3)
+    notes = [f"STL triangle corners with equal coordinates merged: {len(V)} corners -> "
+             f"{len(order)} vertices"]
+    return _mesh_model(path, "stl", V[first[order]], F, None, notes)
 
 
 def read_mesh(path: str | PathLike[str]) -> FaceModel:
@@ -501,8 +1046,8 @@ def read_mesh(path: str | PathLike[str]) -> FaceModel:
     Parameters
     ----------
     path
-        ``.obj`` (own parser, raw vertex numbering), ``.ply`` or ``.stl``
-        (via PyVista).
+        ``.obj``, ``.ply`` or ``.stl`` (each with its own parser, raw vertex
+        numbering; STL corners merged).
 
     Returns
     -------
@@ -513,18 +1058,19 @@ def read_mesh(path: str | PathLike[str]) -> FaceModel:
     Raises
     ------
     ParseError
-        A malformed file (OBJ errors give the line).
+        A malformed file, a mesh without faces, non-finite coordinates, face
+        indices out of range; with the line where the format has lines.
     WorkbenchError
-        An extension other than these three.
+        A missing file, or an extension other than these three.
     """
     path = Path(path)
     ext = path.suffix.lower()
     if ext == ".obj":
         return read_obj(path)
     if ext == ".ply":
-        return _read_vtk(path, "PLY")
+        return _read_ply(path)
     if ext == ".stl":
-        return _read_vtk(path, "STL")
+        return _read_stl(path)
     raise WorkbenchError(f"{path}: not an .obj, .ply or .stl file")
 
 

@@ -1138,8 +1138,8 @@ def read_vrml(path: str | PathLike[str]) -> FaceModel:
     ParseError
         Missing header, truncated file, unbalanced braces or brackets, bad or
         non-finite numbers, ``coordIndex`` out of range, ``USE`` of an
-        undefined name, no IndexedFaceSet at all; the message names the file
-        and line.
+        undefined name, no IndexedFaceSet at all or none with a face; the
+        message names the file and line.
     """
     path = Path(path)
     text = read_text(path, gzipped=True)
@@ -1173,6 +1173,9 @@ def read_vrml(path: str | PathLike[str]) -> FaceModel:
     if not raws:
         raise ParseError(path, None, "at least one IndexedFaceSet with coordinates",
                          "none" if not instances else "only empty ones")
+    if not any(len(r.faces) for r in raws):
+        raise ParseError(path, None, "at least one face in the IndexedFaceSets' coordIndex",
+                         f"{sum(len(r.vertices) for r in raws)} points and no faces")
     roles = assign_roles([r.chain for r in raws], [r.vertices for r in raws])
     found = _find_meta(roots, lx)
     units = "unknown"
