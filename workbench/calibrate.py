@@ -235,8 +235,9 @@ def calibrate(
         the generic model's millimetres.
     target_surface
         ``(V, F)`` of the target's skin, when there is one: the report then
-        gives the surface distance from the calibrated skin to it (sampled
-        Hausdorff, :func:`workbench.meshlab.hausdorff_distance`).
+        gives the surface distance from the calibrated skin to it and from it to
+        the calibrated skin (``surface_distance``, ``surface_distance_from_target``:
+        sampled one-sided Hausdorff, :func:`workbench.meshlab.hausdorff_distance`).
 
     Returns
     -------
@@ -348,6 +349,10 @@ def calibrate(
         self_intersecting_faces(skin.vertices, skin.faces)).size)
     if target_surface is not None:
         extra["surface_distance"] = hausdorff_distance(Vnew, skin.faces, *target_surface)
+        # The other way too: against a face-mask target the back of a whole generic head
+        # dominates the first, while this one says how well the target is covered.
+        extra["surface_distance_from_target"] = hausdorff_distance(
+            *target_surface, Vnew, skin.faces)
     report = CalibrationReport(
         method=method,
         cage_rule=cage_rule,

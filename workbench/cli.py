@@ -313,9 +313,11 @@ def calibrate(
     )
     if "surface_distance" in rep.extra:
         sd = rep.extra["surface_distance"]
+        back = rep.extra["surface_distance_from_target"]
         out.print(
             f"surface distance to the target skin: mean {sd['mean']:.4g}, "
-            f"max {sd['max']:.4g} model units"
+            f"max {sd['max']:.4g}; from it: mean {back['mean']:.4g}, max {back['max']:.4g} "
+            "model units"
         )
     for k, v in rep.extra.get("merged_sites", {}).items():
         if v <= 1e-9 * rep.face_size:

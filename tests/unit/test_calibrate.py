@@ -130,6 +130,13 @@ def test_surface_distance_to_the_target():
     target = (s * m.skin.vertices + t, m.skin.faces)
     _, rep = calibrate(m, T, target_surface=target)
     assert rep.extra["surface_distance"]["max"] < 1e-6 * m.size
+    assert rep.extra["surface_distance_from_target"]["max"] < 1e-6 * m.size
+    # Against half of the copy (a "mask"), only the distance from the target stays ~0.
+    V, F = target
+    front = F[V[F].mean(axis=1)[:, 2] > 0]
+    _, rep = calibrate(m, T, target_surface=(V, front))
+    assert rep.extra["surface_distance_from_target"]["max"] < 1e-6 * m.size
+    assert rep.extra["surface_distance"]["max"] > 0.1 * m.size
     _, rep = calibrate(m, targets_from_model(m), target_surface=target)
     assert rep.extra["surface_distance"]["mean"] > 1.0
 
