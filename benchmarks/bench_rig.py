@@ -38,6 +38,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "tests" / "unit"))  # the synthetic face of the tests
 
 from slit_face import slit_face  # noqa: E402
+from timing import best_of  # noqa: E402
 
 from workbench.fap import ExpressionParam, VisemeParam, frame_from_values, iter_held  # noqa: E402
 from workbench.rig import build_rig  # noqa: E402
@@ -58,16 +59,6 @@ def frames(n: int, seed: int = 0):
     return list(iter_held(out))
 
 
-def best(fn, repeat: int = 5) -> float:
-    """Best of ``repeat`` wall-clock runs, seconds."""
-    times = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return min(times)
-
-
 def play(fn, items) -> None:
     """Call ``fn`` on each item and drop the result, as a player does (a list of all
     results would time the allocation of fresh pages for every frame instead)."""
@@ -86,10 +77,10 @@ def bench(model, held, label: str) -> None:
     Ds = [m.displacement for m in motions]
     nf = len(held)
 
-    t_motion = best(lambda: play(rig.pose, motions)) / nf
-    t_frame = best(lambda: play(rig.pose, held)) / nf
-    t_sparse = best(lambda: play(lambda D: V + rig.W @ D, Ds)) / nf
-    t_dense = best(lambda: play(lambda D: V + Wd @ D, Ds)) / nf
+    t_motion = best_of(lambda: play(rig.pose, motions), repeat=5) / nf
+    t_frame = best_of(lambda: play(rig.pose, held), repeat=5) / nf
+    t_sparse = best_of(lambda: play(lambda D: V + rig.W @ D, Ds), repeat=5) / nf
+    t_dense = best_of(lambda: play(lambda D: V + Wd @ D, Ds), repeat=5) / nf
 
     def naive(D):
         out = np.empty_like(V)
@@ -98,7 +89,7 @@ def bench(model, held, label: str) -> None:
         return out
 
     few = Ds[:2]
-    t_naive = best(lambda: play(naive, few), repeat=1) / len(few)
+    t_naive = best_of(lambda: play(naive, few), repeat=1) / len(few)
     # The sparse product and the loop agree (the baselines compute the same thing).
     assert np.allclose(naive(Ds[0]), V + rig.W @ Ds[0])
 

@@ -21,6 +21,7 @@ import tempfile
 import time
 
 import numpy as np
+from timing import best_of
 
 COLD = """
 import time, numpy as np
@@ -50,15 +51,6 @@ def head_points(n: int, seed: int = 1) -> np.ndarray:
     u[:, 2] = np.abs(u[:, 2]) - 0.3 * np.abs(u[:, 2]).mean()
     u /= np.linalg.norm(u, axis=1)[:, None]
     return u * [75.0, 110.0, 95.0] + rng.normal(scale=2.0, size=(n, 3))
-
-
-def best_of(fn, repeat: int = 3) -> float:
-    times = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return min(times)
 
 
 def main() -> None:

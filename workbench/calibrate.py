@@ -340,8 +340,7 @@ def calibrate(
         "order_inversions": list(repairs.inversions),
         "untangle": untangled.as_dict() if untangled is not None else None,
     }
-    changed = set(repairs.dropped) | {i for k in repairs.separated for i in k.split("+")}
-    honoured = [r for i, r in residuals.items() if i not in changed]
+    honoured = [r for i, r in residuals.items() if i not in repairs.changed]
     extra["max_relative_residual_honoured"] = max(honoured, default=0.0) / float(placed.size)
     # Only what calibration made: intersections the generic model already had are not news.
     extra["self_intersections"] = int(np.setdiff1d(

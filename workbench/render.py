@@ -17,6 +17,7 @@ Views
 
 from __future__ import annotations
 
+import functools
 import os
 import shutil
 import tempfile
@@ -149,36 +150,35 @@ def add_model(
     return meshes
 
 
+@functools.lru_cache(maxsize=32)
 def faces_outward(part: Part) -> bool:
     """Whether ``part``'s triangles are wound with their normals pointing out of it.
 
     True when the area-weighted normals point away from the part's centroid on
     the whole (open meshes such as a face with an open mouth and neck count);
     a mesh wound the other way, or inconsistently, gives False, and its inside
-    is then drawn like its outside.
+    is then drawn like its outside. Cached per part (parts are immutable and
+    hashed by identity), since every redraw asks.
     """
     V, F = np.asarray(part.vertices), np.asarray(part.faces)
     if len(F) == 0:
         return False
     T = V[F]
     n = np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0])  # length = 2 x area
-    out = T.mean(axis=1) - V[np.unique(F)].mean(axis=0)
+    used = np.zeros(len(V), bool)
+    used[F.ravel()] = True
+    out = T.mean(axis=1) - V[used].mean(axis=0)
     return float(np.einsum("ij,ij->", n, out)) > 0.0
 
 
-def facing_feature_points(model: FaceModel, eye: np.ndarray,
-                          min_cosine: float = 0.0) -> list[str]:
-    """Feature points whose surface faces a camera at ``eye`` (model units).
+def facing_cosines(model: FaceModel, eye: np.ndarray) -> dict[str, float]:
+    """Per feature point, the cosine between its surface normal and the direction to ``eye``.
 
     The normal of a skin point is the skin's vertex normal there (turned round
     when the skin is wound inward, :func:`faces_outward`); a point on a rigid
-    part (eyeball) uses the direction from the part's pivot. A point counts when
-    the cosine between its normal and the direction to the eye exceeds
-    ``min_cosine``: 0 keeps what faces the camera (labels), a small negative
-    value also keeps the silhouette, which is what a profile photo shows of the
-    midline (nose tip, chin). Free points (inside the head, like 7.1) and points
-    on the teeth and tongue, which sit behind the closed lips of a neutral face,
-    never count.
+    part (eyeball) uses the direction from the part's pivot. Free points (inside
+    the head, like 7.1) and points on the teeth and tongue, which sit behind the
+    closed lips of a neutral face, are left out. ``eye`` in model units.
     """
     skin = model.skin
     normals = np.asarray(
@@ -188,7 +188,7 @@ def facing_feature_points(model: FaceModel, eye: np.ndarray,
     )
     if not faces_outward(skin):
         normals = -normals
-    keep = []
+    out: dict[str, float] = {}
     for fp_id, fp in model.feature_points.items():
         if fp.part is None:
             continue
@@ -198,9 +198,18 @@ def facing_feature_points(model: FaceModel, eye: np.ndarray,
         n = normals[fp.vertex] if part.role == "skin" else fp.position - part.pivot
         to_eye = np.asarray(eye, np.float64) - fp.position
         scale = float(np.linalg.norm(n) * np.linalg.norm(to_eye))
-        if scale > 0 and float(np.dot(n, to_eye)) / scale > min_cosine:
-            keep.append(fp_id)
-    return keep
+        if scale > 0:
+            out[fp_id] = float(np.dot(n, to_eye)) / scale
+    return out
+
+
+def facing_feature_points(model: FaceModel, eye: np.ndarray) -> list[str]:
+    """Feature points whose surface faces a camera at ``eye`` (:func:`facing_cosines` > 0).
+
+    Used so that labels on the far side of the head do not clutter a side or
+    three-quarter view.
+    """
+    return [i for i, c in facing_cosines(model, eye).items() if c > 0]
 
 
 def add_feature_point_labels(
@@ -378,15 +387,12 @@ def render_photo(
     # The focal point (box centre) projects to the image centre.
     hc = centre[0] if view == "front" else -centre[2]
     cam = OrthoCamera(view, s, w / 2 - s * hc, h / 2 + s * centre[1])
-    ids = facing_feature_points(model, eye)
-    if view == "side":
-        # A profile shows the midline points on its outline (nose tip, chin): their normals
-        # are at right angles to the view, so keep the midline up to about 10 degrees past it.
-        from .mpeg4 import feature_point
+    from .mpeg4 import feature_point
 
-        outline = set(facing_feature_points(model, eye, min_cosine=-0.17))
-        ids += [i for i in model.feature_points if i in outline and i not in ids
-                and feature_point(i).side == "M"]
+    # A profile shows the midline points on its outline (nose tip, chin): their normals are
+    # at right angles to the view, so a side photo keeps the midline to about 10 degrees past.
+    ids = [i for i, c in facing_cosines(model, eye).items()
+           if c > 0 or (view == "side" and c > -0.17 and feature_point(i).side == "M")]
     uv = cam.project(np.array([model.position(i) for i in ids]))
     points = {i: (float(u), float(v)) for i, (u, v) in zip(ids, uv, strict=True)}
     return PhotoPoints(view, (w, h), points, cam, Path(path).name)

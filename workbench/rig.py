@@ -111,6 +111,7 @@ from types import MappingProxyType
 import numba as nb
 import numpy as np
 import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from . import regions
@@ -568,12 +569,11 @@ def _apart(V: np.ndarray, F: np.ndarray, site_vertex: np.ndarray, tol: float
     if not len(close):
         return P, []
     A = regions.vertex_adjacency(F, len(V))
-    groups: dict[int, set[int]] = {}
-    for a, b in close:
-        g = groups.get(a, {a}) | groups.get(b, {b})
-        for k in g:
-            groups[k] = g
-    twins = sorted({tuple(sorted(g)) for g in groups.values()})
+    pairs = sp.coo_matrix((np.ones(len(close)), (close[:, 0], close[:, 1])),
+                          shape=(len(P), len(P)))
+    _, label = connected_components(pairs, directed=False)
+    sizes = np.bincount(label)
+    twins = [np.flatnonzero(label == c) for c in np.flatnonzero(sizes > 1)]
     for g in twins:
         for k in g:
             v = int(site_vertex[k])

@@ -138,6 +138,8 @@ class TargetRepairs:
         The order inversions found (:func:`describe_inversion` texts), repaired or not.
     leave_one_out
         ``{"2.1": error}`` for the points of each inversion (model units).
+    pairs_moved
+        Ids of the points whose coincident targets were moved apart.
     """
 
     policy: str
@@ -145,6 +147,12 @@ class TargetRepairs:
     dropped: Mapping[str, str] = field(default_factory=dict)
     inversions: tuple[str, ...] = ()
     leave_one_out: Mapping[str, float] = field(default_factory=dict)
+    pairs_moved: tuple[str, ...] = ()
+
+    @property
+    def changed(self) -> frozenset[str]:
+        """Ids whose targets were not used as given (dropped, or moved apart)."""
+        return frozenset(self.dropped) | frozenset(self.pairs_moved)
 
     def as_dict(self) -> dict:
         return {"policy": self.policy, "separated": dict(self.separated),
@@ -200,12 +208,14 @@ def repair_targets(
         return ids, T, TargetRepairs(policy, inversions=texts, leave_one_out=loo)
 
     separated: dict[str, float] = {}
+    moved: list[str] = []
     for a, b in coincident_targets(ids, P, T, tol):
         # About the given spot, half each way: neither point is favoured.
         off = P[b] - P[a]
         T[a] = T[a] - off / 2
         T[b] = T[b] + off / 2
         separated[f"{ids[a]}+{ids[b]}"] = float(np.linalg.norm(off))
+        moved += [ids[a], ids[b]]
     dropped: dict[str, str] = {}
     for upper, lower in pairs:
         if upper in dropped or lower in dropped:
@@ -216,5 +226,5 @@ def repair_targets(
             f"{loo[worse]:.3g} from what the other targets predict ({other}: {loo[other]:.3g})"
         )
     keep = [k for k, i in enumerate(ids) if i not in dropped]
-    reps = TargetRepairs(policy, separated, dropped, texts, loo)
+    reps = TargetRepairs(policy, separated, dropped, texts, loo, tuple(moved))
     return [ids[k] for k in keep], T[keep], reps

@@ -22,7 +22,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from .errors import ModelError
-from .topology import edges, flipped_faces_against
+from .regions import vertex_adjacency
+from .topology import flipped_faces_against
 
 
 @dataclass(frozen=True)
@@ -50,13 +51,6 @@ class UntangleReport:
     def as_dict(self) -> dict:
         return {"flipped_before": self.flipped_before, "flipped_after": self.flipped_after,
                 "moved": self.moved, "max_change": self.max_change, "rounds": self.rounds}
-
-
-def _adjacency(F: np.ndarray, n: int) -> sp.csr_matrix:
-    E = edges(F)
-    i = np.r_[E[:, 0], E[:, 1]]
-    j = np.r_[E[:, 1], E[:, 0]]
-    return sp.csr_matrix((np.ones(len(i)), (i, j)), shape=(n, n))
 
 
 def _grow(sel: np.ndarray, A: sp.csr_matrix, rings: int) -> np.ndarray:
@@ -113,7 +107,7 @@ def untangle(
                          f"{X0.shape}, {X1.shape}, {fixed.shape}")
     ref = X0 if orientation is None else np.asarray(orientation, np.float64)
     n = len(X0)
-    A = _adjacency(F, n)
+    A = vertex_adjacency(F, n)
     D = X1 - X0
     before = len(flipped_faces_against(ref, X1, F))
     best, best_flips = D.copy(), before

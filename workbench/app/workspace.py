@@ -31,7 +31,7 @@ from ..fap import (
     frame_from_values,
     iter_held,
 )
-from ..plugin import Layer, load_plugin, resolve_params
+from ..plugin import Layer, load_plugin, resolve_params, run_plugin
 from ..render import (
     add_feature_point_labels,
     add_model,
@@ -108,8 +108,7 @@ class Workspace:
         self.size = size
         self.model_spec = model_spec or DEFAULT_MODEL
         self.second_spec: str | None = None
-        # every model read, imported or edited, by spec: switching back finds the edits,
-        # and the models stay alive (a session's rigs are keyed by the model's id)
+        # every model read, imported or edited, by spec: switching back finds the edits
         self._models: dict[str, Any] = {self.model_spec: resolve_model(self.model_spec)}
         self._given_spec = self.model_spec
         self.cleanups: dict[str, Cleanup] = {}
@@ -605,9 +604,7 @@ class Workspace:
             set_view(pl, self.model, "front")
             self.layer = None
         else:
-            plugin = load_plugin(plugin)
-            layer = plugin.compute(self.session,
-                                   **resolve_params(plugin, self.params, self.session))
+            layer = run_plugin(load_plugin(plugin), self.session, **self.params)
             pl = layer_plotter(layer, self.session.models, self.size, "front")
             self._meshes = None
             self.layer = layer
