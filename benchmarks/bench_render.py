@@ -25,9 +25,9 @@ import numpy as np  # noqa: E402
 import pyvista as pv  # noqa: E402
 
 from workbench import render  # noqa: E402
+from workbench.animation.fap import frame_from_values  # noqa: E402
+from workbench.animation.rig import build_rig  # noqa: E402
 from workbench.datasets import resolve_model  # noqa: E402
-from workbench.fap import frame_from_values  # noqa: E402
-from workbench.rig import build_rig  # noqa: E402
 
 
 def time_workbench(model, frames, size) -> float:

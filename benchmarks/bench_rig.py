@@ -1,4 +1,4 @@
-"""Speed of the rig (workbench.rig): build time and time per frame, against baselines.
+"""Speed of the rig (workbench.animation.rig): build time and time per frame, against baselines.
 
 Meshes: the synthetic slit face of the tests (``tests/unit/slit_face.py``: a face-like
 height field with a slit mouth, eye holes, eyeballs, teeth and tongue) generated at
@@ -40,8 +40,8 @@ sys.path.insert(0, str(REPO / "tests" / "unit"))  # the synthetic face of the te
 from slit_face import slit_face  # noqa: E402
 from timing import best_of  # noqa: E402
 
-from workbench.fap import ExpressionParam, VisemeParam, frame_from_values, iter_held  # noqa: E402
-from workbench.rig import build_rig  # noqa: E402
+from workbench.animation.fap import ExpressionParam, VisemeParam, frame_from_values, iter_held  # noqa: E402
+from workbench.animation.rig import build_rig  # noqa: E402
 
 
 def frames(n: int, seed: int = 0):

@@ -1,4 +1,4 @@
-"""Speed of exact Sibson coordinates (workbench.sibson) against baselines, same run.
+"""Speed of exact Sibson coordinates (workbench.geometry.sibson) against baselines, same run.
 
 Sites: 84 face-like feature points (an ellipsoid cap, mirror-symmetric like a real
 face, so the triangulation has co-circular ties) plus the enclosing cage of the
@@ -26,7 +26,7 @@ from timing import best_of
 COLD = """
 import time, numpy as np
 t = time.perf_counter()
-from workbench.sibson import sibson_coordinates
+from workbench.geometry.sibson import sibson_coordinates
 p = np.random.default_rng(0).random((30, 3))
 sibson_coordinates(p, p.mean(0)[None])
 print(time.perf_counter() - t)
@@ -64,8 +64,12 @@ def main() -> None:
     import numba
     from scipy.interpolate import RBFInterpolator
 
-    from workbench.cage import enclosing_cage
-    from workbench.sibson import sibson_coordinates, sibson_coordinates_bruteforce, triangulate
+    from workbench.geometry.cage import enclosing_cage
+    from workbench.geometry.sibson import (
+        sibson_coordinates,
+        sibson_coordinates_bruteforce,
+        triangulate,
+    )
 
     fps = face_sites()
     q_all = head_points(args.queries)

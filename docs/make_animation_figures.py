@@ -24,14 +24,14 @@ from pathlib import Path
 
 import numpy as np
 
-from workbench import render
+from workbench.animation.fap import VisemeParam, frame_from_values
 from workbench.api import Workbench
 from workbench.datasets import resolve_model
-from workbench.fap import VisemeParam, frame_from_values
+from workbench.geometry.topology import flipped_faces_against
 from workbench.mpeg4 import library
-from workbench.plugin import load_plugin, run_plugin
-from workbench.session import Session
-from workbench.topology import flipped_faces_against
+from workbench.view import render
+from workbench.view.plugin import load_plugin, run_plugin
+from workbench.view.session import Session
 
 HERE = Path(__file__).resolve().parent
 IMG = HERE / "img"

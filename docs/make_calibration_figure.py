@@ -8,10 +8,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from workbench import render
-from workbench.calibrate import calibrate, targets_from_model
 from workbench.datasets import resolve_model
 from workbench.io import load_model
+from workbench.prepare.calibrate import calibrate, targets_from_model
+from workbench.view import render
 
 HERE = Path(__file__).resolve().parent
 SONG = HERE.parents[1] / "shared" / "data" / "third_party" / "crystal_ttvs" / "song.WRL"
@@ -22,7 +22,7 @@ def _flipped(generic, calibrated):
     the triangles themselves are small and face into the head."""
     import pyvista as pv
 
-    from workbench.topology import flipped_faces_against
+    from workbench.geometry.topology import flipped_faces_against
 
     V, F = calibrated.skin.vertices, calibrated.skin.faces
     bad = flipped_faces_against(generic.skin.vertices, V, F)

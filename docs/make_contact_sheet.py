@@ -20,12 +20,12 @@ from pathlib import Path
 
 import numpy as np
 
-from workbench import render
+from workbench.animation.fapfile import read_fap
+from workbench.animation.rig import build_rig
 from workbench.atomic import atomic_path
 from workbench.datasets import resolve_model
-from workbench.fapfile import read_fap
 from workbench.io import load_model
-from workbench.rig import build_rig
+from workbench.view import render
 
 HERE = Path(__file__).resolve().parent
 THIRD = HERE.parents[1] / "shared" / "data" / "third_party"

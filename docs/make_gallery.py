@@ -1,7 +1,7 @@
 """Render docs/gallery/<plugin>.png for every plugin the workbench finds.
 
 Run from the repository: ``.venv/bin/python docs/make_gallery.py [PLUGIN ...]`` (no names:
-every plugin). Each plugin that :func:`workbench.plugin.available` lists is rendered at
+every plugin). Each plugin that :func:`workbench.view.plugin.available` lists is rendered at
 800x600 through :meth:`workbench.api.Workbench.save`, with its default parameters on
 generic-b in the front view, unless the plugin class declares an optional attribute::
 
@@ -29,8 +29,8 @@ from typing import Any
 from workbench.api import Workbench
 from workbench.datasets import resolve_model
 from workbench.errors import WorkbenchError
-from workbench.plugin import available
-from workbench.render import VIEWS
+from workbench.view.plugin import available
+from workbench.view.render import VIEWS
 
 HERE = Path(__file__).resolve().parent
 OUT = HERE / "gallery"

@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from workbench.datasets import resolve_model
-from workbench.render import VIEWS, render_model
+from workbench.view.render import VIEWS, render_model
 
 HERE = Path(__file__).resolve().parent
 

@@ -24,11 +24,11 @@ _EXPORTS = {
     "save_model": "workbench.io",
     "resolve_model": "workbench.datasets",
     "list_datasets": "workbench.datasets",
-    "sibson_coordinates": "workbench.sibson",
-    "calibrate": "workbench.calibrate",
-    "clean": "workbench.cleanup",
-    "read_fap": "workbench.fapfile",
-    "write_fap": "workbench.fapfile",
+    "sibson_coordinates": "workbench.geometry.sibson",
+    "calibrate": "workbench.prepare.calibrate",
+    "clean": "workbench.prepare.cleanup",
+    "read_fap": "workbench.animation.fapfile",
+    "write_fap": "workbench.animation.fapfile",
 }
 
 __all__ = sorted(_EXPORTS)

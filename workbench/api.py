@@ -19,11 +19,11 @@ from typing import Any
 
 import numpy as np
 
-from .datasets import resolve_model
-from .fap import FapFrame, frame_from_values
-from .model import FaceModel
-from .plugin import Layer, available, load_plugin, run_plugin
-from .session import Session
+from workbench.animation.fap import FapFrame, frame_from_values
+from workbench.datasets import resolve_model
+from workbench.model import FaceModel
+from workbench.view.plugin import Layer, available, load_plugin, run_plugin
+from workbench.view.session import Session
 
 
 def _as_model(m: FaceModel | str | Path) -> FaceModel:
@@ -43,7 +43,7 @@ class Workbench:
     faps
         Current FAP values ``{name_or_number: value}`` in FAPU.
     **rig_options
-        Passed to :func:`workbench.rig.build_rig` (``depth``, ``margin``...).
+        Passed to :func:`workbench.animation.rig.build_rig` (``depth``, ``margin``...).
     """
 
     def __init__(
@@ -91,7 +91,7 @@ class Workbench:
         """A PyVista plotter showing a plugin's layer (call ``.show()`` on it)."""
         import pyvista as pv
 
-        from .render import layer_plotter
+        from workbench.view.render import layer_plotter
 
         if off_screen is None:
             off_screen = pv.OFF_SCREEN
@@ -103,7 +103,7 @@ class Workbench:
         self, plugin: str, size: tuple[int, int] = (800, 600), view: str = "front", **params: Any
     ) -> np.ndarray:
         """A plugin's layer rendered offscreen, deterministically, as an (h, w, 3) image."""
-        from .render import layer_image
+        from workbench.view.render import layer_image
 
         return layer_image(self.layer(plugin, **params), self.session.models, size, view)
 
@@ -116,6 +116,6 @@ class Workbench:
         **params: Any,
     ) -> Path:
         """Render a plugin's layer to a PNG file (atomically)."""
-        from .render import write_png
+        from workbench.view.render import write_png
 
         return write_png(self.image(plugin, size, view, **params), path)

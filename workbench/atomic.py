@@ -14,7 +14,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import IO
 
-from .errors import WorkbenchError
+from workbench.errors import WorkbenchError
 
 
 def _cannot_write(path: Path, exc: OSError) -> WorkbenchError:

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from .errors import WorkbenchError
-from .model import FaceModel
+from workbench.errors import WorkbenchError
+from workbench.model import FaceModel
 
 #: The model the README's main command and the CLI use when none is named.
 DEFAULT_MODEL = "generic-a"
@@ -61,7 +61,7 @@ def dataset_path(name: str) -> Path:
 
 def resolve_model(spec: str | Path | None = None, points: str | Path | None = None) -> FaceModel:
     """Load ``spec``: a mesh path, or the name of an embedded dataset (default model if None)."""
-    from .io import load_model
+    from workbench.io import load_model
 
     spec = DEFAULT_MODEL if spec is None else spec
     path = Path(spec)

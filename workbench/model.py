@@ -26,7 +26,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from .errors import FeaturePointError, ModelError
+from workbench.errors import FeaturePointError, ModelError
 
 #: Roles a part can play. ``skin`` is the deformable face surface; the others
 #: are rigid accessories moved by FAPs as a whole.
@@ -302,7 +302,7 @@ class FaceModel:
         object.__setattr__(self, "feature_points", MappingProxyType(ordered))
 
     def _resolve(self, fp: FeaturePoint, parts: Mapping[str, Part]) -> FeaturePoint:
-        from .mpeg4 import is_feature_point_id
+        from workbench.mpeg4 import is_feature_point_id
 
         if not is_feature_point_id(fp.id):
             raise FeaturePointError(
@@ -393,7 +393,7 @@ class FaceModel:
         taken from :attr:`declared_fapu` when the source file declared it; the
         Fapu's notes say which.
         """
-        from .mpeg4 import Fapu, measure_fapu
+        from workbench.mpeg4 import Fapu, measure_fapu
 
         measured = measure_fapu(self.positions())
         values = measured.base_distances()

@@ -2,6 +2,6 @@
 
 Each module holds one plugin; each is registered in the entry-point group
 ``facewb.plugins`` exactly like a third-party plugin (see docs/plugins.md).
-They use only :mod:`workbench.plugin`, :mod:`workbench.meshes` and the
+They use only :mod:`workbench.view.plugin`, :mod:`workbench.view.meshes` and the
 public analysis API, and never import each other.
 """

@@ -7,12 +7,13 @@ from dataclasses import dataclass
 import numpy as np
 import pyvista as pv
 
-from workbench import mpeg4, topology
-from workbench.cleanup import OPENING_FEATURE_POINTS, STEPS, clean
+from workbench import mpeg4
 from workbench.errors import WorkbenchError
-from workbench.meshes import part_to_polydata
+from workbench.geometry import topology
 from workbench.model import FaceModel
-from workbench.plugin import Label, Layer, LayerMesh, Param
+from workbench.prepare.cleanup import OPENING_FEATURE_POINTS, STEPS, clean
+from workbench.view.meshes import part_to_polydata
+from workbench.view.plugin import Label, Layer, LayerMesh, Param
 
 #: Integer codes of a categorical field: 0 is the skin, 1..MAX_CODE the highlighted elements
 #: (the renderer has ten category colours).
@@ -74,7 +75,7 @@ def loop_kind(loop: np.ndarray, faces: np.ndarray, fp_at: dict[int, list[str]],
     -------
     str
         As :attr:`SkinLoop.kind`; a loop "touches" a feature point when the point's
-        vertex lies on it or on a face at it, the rule :func:`workbench.cleanup.clean`
+        vertex lies on it or on a face at it, the rule :func:`workbench.prepare.cleanup.clean`
         uses to leave openings open.
     """
     on = np.zeros(int(max(faces.max(initial=-1), loop.max(initial=-1))) + 1, bool)
@@ -155,7 +156,7 @@ def _filled_faces(model: FaceModel, closed: FaceModel, max_hole_edges: int) -> n
 
 
 class CleanupReport:
-    """Where :func:`workbench.cleanup.clean` changes a model, drawn on the cleaned model.
+    """Where :func:`workbench.prepare.cleanup.clean` changes a model, drawn on the cleaned model.
 
     The picture shows the cleaned skin in light grey with the other parts in
     white, and on it, in one colour per element (legend on the right):

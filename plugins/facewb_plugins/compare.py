@@ -6,13 +6,13 @@ from typing import Any
 
 import numpy as np
 
-from workbench import topology
+from workbench.animation.fap import FIRST_LOW_LEVEL, FapFrame
 from workbench.errors import FeaturePointError, WorkbenchError
-from workbench.fap import FIRST_LOW_LEVEL, FapFrame
-from workbench.meshes import part_to_polydata
+from workbench.geometry import topology
 from workbench.model import FaceModel, fp_sort_key
 from workbench.mpeg4 import FAPU_DIVISOR
-from workbench.plugin import Label, Layer, LayerMesh, Param, PluginParamError, fap_request
+from workbench.view.meshes import part_to_polydata
+from workbench.view.plugin import Label, Layer, LayerMesh, Param, PluginParamError, fap_request
 
 #: Colour of the parts other than the skin (eyes, teeth, tongue): neutral.
 ACCESSORY_COLOR = (0.95, 0.95, 0.95)

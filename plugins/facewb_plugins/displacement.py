@@ -8,9 +8,9 @@ import numpy as np
 import pyvista as pv
 
 from workbench import mpeg4
-from workbench.meshes import part_to_polydata
 from workbench.model import FaceModel
-from workbench.plugin import Label, Layer, LayerMesh, Param, PluginParamError, fap_request
+from workbench.view.meshes import part_to_polydata
+from workbench.view.plugin import Label, Layer, LayerMesh, Param, PluginParamError, fap_request
 
 _NEUTRAL = {"eyeball_l": (0.97, 0.97, 0.95), "eyeball_r": (0.97, 0.97, 0.95),
             "teeth_upper": (0.96, 0.94, 0.86), "teeth_lower": (0.96, 0.94, 0.86)}

@@ -7,11 +7,11 @@ from typing import Any
 import numpy as np
 import pyvista as pv
 
-from workbench import regions, topology
 from workbench.errors import WorkbenchError
-from workbench.meshes import part_to_polydata
+from workbench.geometry import regions, topology
 from workbench.model import FaceModel
-from workbench.plugin import Label, Layer, LayerMesh, Param, PluginParamError
+from workbench.view.meshes import part_to_polydata
+from workbench.view.plugin import Label, Layer, LayerMesh, Param, PluginParamError
 
 _NEUTRAL = {"eyeball_l": (0.97, 0.97, 0.95), "eyeball_r": (0.97, 0.97, 0.95),
             "teeth_upper": (0.96, 0.94, 0.86), "teeth_lower": (0.96, 0.94, 0.86)}
@@ -35,7 +35,7 @@ def unit_name(model: FaceModel, short: bool = False) -> str:
 def geodesic_field(V: np.ndarray, F: np.ndarray, source: int, method: str) -> np.ndarray:
     """Geodesic distance from one vertex (model units), ``inf`` where it is not defined.
 
-    ``method`` is ``"heat"`` or ``"exact"`` (:func:`workbench.regions.geodesic_distance`).
+    ``method`` is ``"heat"`` or ``"exact"`` (:func:`workbench.geometry.regions.geodesic_distance`).
     Zero-area faces are left out first: they carry no surface, and libigl
     fails on them (the heat method returns NaN everywhere, the exact one runs
     out of memory). Vertices off the source's connected component, or on

@@ -8,12 +8,12 @@ import numpy as np
 import pyvista as pv
 import scipy.sparse as sp
 
-from workbench import regions
 from workbench.errors import WorkbenchError
-from workbench.meshes import part_to_polydata
+from workbench.geometry import regions
+from workbench.geometry.sibson import sibson_coordinates
 from workbench.model import FaceModel
-from workbench.plugin import Label, Layer, LayerMesh, Param, PluginParamError
-from workbench.sibson import sibson_coordinates
+from workbench.view.meshes import part_to_polydata
+from workbench.view.plugin import Label, Layer, LayerMesh, Param, PluginParamError
 
 #: Categories of the "point" mode (integer field -> legend label).
 OUTSIDE, EDGE_ONLY, NATURAL_ONLY, BOTH_CUT, INFLUENCE = range(5)
@@ -105,8 +105,8 @@ def surface_distance(V: np.ndarray, F: np.ndarray, v: int, metric: str, limit: f
     """Distance over the mesh from vertex ``v`` in the rig's metric, ``inf`` beyond ``limit``.
 
     ``metric="length"``: shortest path along edges, model units
-    (:func:`workbench.regions.edge_distance`); ``"hops"``: edge depth
-    (:func:`workbench.regions.edge_depth`).
+    (:func:`workbench.geometry.regions.edge_distance`); ``"hops"``: edge depth
+    (:func:`workbench.geometry.regions.edge_depth`).
     """
     if metric == "hops":
         return regions.edge_depth(F, len(V), v, limit)[0]
@@ -173,7 +173,7 @@ class InfluenceRegions:
     3D Delaunay neighbour can be on the other side of the mouth or the
     skull); edge depth alone reaches round every slit corner. The rig keeps
     the intersection and applies a third rule, the topological cell grown by
-    its margin (``workbench.rig``), which removes the far side of a slit — the
+    its margin (``workbench.animation.rig``), which removes the far side of a slit — the
     lower lip from an upper-lip point. The vertices it removes are the
     category "both, cut by the rig's cell rule". The exact relation, at the
     rig's own depth: ``rig.region(fp) == edge_depth & natural & cell``, so the
@@ -214,7 +214,7 @@ class InfluenceRegions:
 
     def compute(self, session: Any, fp: str = "2.2", depth: float | None = None,
                 mode: str = "point") -> Layer:
-        """The regions as a :class:`~workbench.plugin.Layer` (see the class docstring)."""
+        """The regions as a :class:`~workbench.view.plugin.Layer` (see the class docstring)."""
         if mode == "partition":
             return self._partition(session)
         return self._point(session, fp, depth)

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from workbench.meshes import part_to_polydata, skin_mesh
-from workbench.plugin import Label, Layer, LayerMesh, Param, PluginParamError
-from workbench.sibson import sibson_coordinates
+from workbench.geometry.sibson import sibson_coordinates
+from workbench.view.meshes import part_to_polydata, skin_mesh
+from workbench.view.plugin import Label, Layer, LayerMesh, Param, PluginParamError
 
 
 class SibsonWeights:

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from workbench.fapfile import FapFormatWarning, fap_info, read_fap, write_fap
+from workbench.animation.fapfile import FapFormatWarning, fap_info, read_fap, write_fap
 
 pytestmark = pytest.mark.shared
 

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 from sharedpaths import shared_path
 
+from workbench.animation.fap import empty_frame
+from workbench.animation.fapfile import FapFormatWarning, read_fap
+from workbench.animation.rig import build_rig
 from workbench.datasets import resolve_model
-from workbench.fap import empty_frame
-from workbench.fapfile import FapFormatWarning, read_fap
 from workbench.io import load_model
-from workbench.rig import build_rig
 
 
 @pytest.fixture(scope="module")

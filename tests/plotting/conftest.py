@@ -1,7 +1,7 @@
 """Screenshot regression fixture.
 
 ``image_regression(name, image)`` compares an (h, w, 3) image with
-``tests/plotting/baselines/<name>.png`` (workbench.regression.check_image);
+``tests/plotting/baselines/<name>.png`` (workbench.view.regression.check_image);
 a failure writes ``<name>.new.png`` and ``<name>.diff.png`` into
 ``tests/plotting/_failed/`` for review. ``make baselines`` (pytest
 ``--reset-baselines``) rewrites the baselines on purpose.
@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from workbench.regression import DEFAULT_TOLERANCE, check_image
+from workbench.view.regression import DEFAULT_TOLERANCE, check_image
 
 HERE = Path(__file__).parent
 BASELINES = HERE / "baselines"
@@ -32,7 +32,7 @@ def model_a():
 def session_a(model_a):
     """A session on generic-a with the default rig (path length along edges, smooth border),
     built once for all plugin tests."""
-    from workbench.session import Session
+    from workbench.view.session import Session
 
     return Session.of(model_a)
 

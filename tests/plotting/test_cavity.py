@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pyvista as pv
 
-from workbench import render
 from workbench.model import FaceModel, FeaturePoint, Part
+from workbench.view import render
 
 
 def _bowl(flip: bool = False) -> FaceModel:

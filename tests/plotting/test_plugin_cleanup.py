@@ -1,4 +1,4 @@
-"""The cleanup-report plugin: loops and changes of workbench.cleanup.clean, drawn on the model.
+"""The cleanup-report plugin: loops and changes of prepare.cleanup.clean, drawn on the model.
 
 Oracles: the boundary of the generic faces found by brute force (edges with one
 face, grouped by a union-find over their vertices), the feature points nearest
@@ -17,12 +17,12 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from workbench.cleanup import clean
 from workbench.datasets import resolve_model
 from workbench.model import FaceModel
-from workbench.plugin import Param, PluginParamError, load_plugin, resolve_params
-from workbench.render import layer_image
-from workbench.session import Session
+from workbench.prepare.cleanup import clean
+from workbench.view.plugin import Param, PluginParamError, load_plugin, resolve_params
+from workbench.view.render import layer_image
+from workbench.view.session import Session
 
 SIZE = (640, 480)
 PLUGIN = "cleanup-report"

@@ -14,14 +14,14 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from workbench import mpeg4
+from workbench.animation.fap import frame_from_values
 from workbench.datasets import resolve_model
 from workbench.errors import WorkbenchError
-from workbench.fap import frame_from_values
-from workbench.meshes import skin_mesh
-from workbench.plugin import PluginParamError, load_plugin, resolve_params
-from workbench.plugin import run_plugin as run
-from workbench.render import layer_image
-from workbench.session import Session
+from workbench.view.meshes import skin_mesh
+from workbench.view.plugin import PluginParamError, load_plugin, resolve_params
+from workbench.view.plugin import run_plugin as run
+from workbench.view.render import layer_image
+from workbench.view.session import Session
 
 SIZE = (640, 480)
 PLUGIN = "compare-models"

@@ -8,13 +8,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from workbench import mpeg4
+from workbench.animation.fap import frame_from_values
 from workbench.datasets import resolve_model
-from workbench.fap import frame_from_values
 from workbench.io import load_model
-from workbench.plugin import PluginParamError, load_plugin
-from workbench.plugin import run_plugin as run
-from workbench.render import layer_image
-from workbench.session import Session
+from workbench.view.plugin import PluginParamError, load_plugin
+from workbench.view.plugin import run_plugin as run
+from workbench.view.render import layer_image
+from workbench.view.session import Session
 
 SIZE = (640, 480)
 
@@ -179,7 +179,7 @@ def test_renders_song(plugin, third_party, image_regression):
     kin = session.rig().kinematics
     if 3 in kin.unsupported:
         # song.WRL has no 9.15, so MNS is not measured; the FAPU its header declares
-        # is not used by workbench.motion (yet): the default FAP must say so, not draw zero.
+        # is not used by animation.motion (yet): the default FAP must say so, not draw zero.
         with pytest.raises(PluginParamError, match=r"parameter fap: FAP 3 open_jaw"):
             run(plugin, session)
         layer, variant = run(plugin, session, fap="stretch_l_cornerlip", value=400.0), "stretch"

@@ -12,10 +12,10 @@ from hypothesis import strategies as st
 from workbench.datasets import resolve_model
 from workbench.io import load_model
 from workbench.model import FaceModel, FeaturePoint, Part
-from workbench.plugin import PluginParamError, load_plugin
-from workbench.plugin import run_plugin as run
-from workbench.render import layer_image
-from workbench.session import Session
+from workbench.view.plugin import PluginParamError, load_plugin
+from workbench.view.plugin import run_plugin as run
+from workbench.view.render import layer_image
+from workbench.view.session import Session
 
 SIZE = (640, 480)
 #: Heat method vs exact geodesic on generic-a, over the vertices whose exact distance
@@ -168,7 +168,7 @@ def test_region_border_line_is_at_the_radius(plugin, session_a, model_a):
     """The thick black line is the iso-line at the radius, lifted a little off the skin."""
     from scipy.spatial import cKDTree
 
-    from workbench.regions import vertex_edge_length
+    from workbench.geometry.regions import vertex_edge_length
 
     layer = run(plugin, session_a, fp="5.3", radius=40.0)
     border = next(lm for lm in layer.meshes if lm.line_width == 4.0 and lm.color == (0, 0, 0))

@@ -10,14 +10,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from workbench.cage import enclosing_cage
 from workbench.datasets import resolve_model
+from workbench.geometry.cage import enclosing_cage
+from workbench.geometry.sibson import sibson_coordinates_bruteforce
 from workbench.io import load_model
-from workbench.plugin import PluginParamError, load_plugin
-from workbench.plugin import run_plugin as run
-from workbench.render import layer_image
-from workbench.session import Session
-from workbench.sibson import sibson_coordinates_bruteforce
+from workbench.view.plugin import PluginParamError, load_plugin
+from workbench.view.plugin import run_plugin as run
+from workbench.view.render import layer_image
+from workbench.view.session import Session
 
 SIZE = (640, 480)
 #: Slit-corner points (rig.JUNCTIONS): their border margin is never capped.

@@ -14,11 +14,11 @@ import numpy as np
 import pytest
 
 from workbench.datasets import resolve_model
-from workbench.plugin import PluginParamError, load_plugin, resolve_params
-from workbench.plugin import run_plugin as run
-from workbench.render import layer_image
-from workbench.session import Session
-from workbench.sibson import sibson_coordinates
+from workbench.geometry.sibson import sibson_coordinates
+from workbench.view.plugin import PluginParamError, load_plugin, resolve_params
+from workbench.view.plugin import run_plugin as run
+from workbench.view.render import layer_image
+from workbench.view.session import Session
 
 SIZE = (640, 480)
 PLUGIN = "sibson-weights"

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from synthetic import blob_model
 
-from workbench import render
-from workbench.regression import DEFAULT_TOLERANCE, check_image, image_error
+from workbench.view import render
+from workbench.view.regression import DEFAULT_TOLERANCE, check_image, image_error
 
 
 def field_image(model, scale: float = 1.0, cmap: str = "viridis", shift_px: float = 0.0):

@@ -13,8 +13,8 @@ from pathlib import Path
 import pytest
 from errorchecks import assert_clear_error
 
+from workbench.animation.fapfile import fap_info, iter_fap, read_fap
 from workbench.errors import ParseError
-from workbench.fapfile import fap_info, iter_fap, read_fap
 
 BAD_FAP = Path(__file__).resolve().parents[1] / "data" / "bad" / "fap"
 

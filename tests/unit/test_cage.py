@@ -1,4 +1,4 @@
-"""The enclosing cage and the rules that move it (workbench.cage)."""
+"""The enclosing cage and the rules that move it (workbench.geometry.cage)."""
 
 from __future__ import annotations
 
@@ -9,9 +9,9 @@ from hypothesis import strategies as st
 from scipy.spatial import ConvexHull, Delaunay
 from scipy.spatial.transform import Rotation
 
-from workbench import sibson as S
-from workbench.cage import enclosing_cage, fit_affine, fit_similarity, move_cage
 from workbench.errors import WorkbenchError
+from workbench.geometry import sibson as S
+from workbench.geometry.cage import enclosing_cage, fit_affine, fit_similarity, move_cage
 
 
 def head_like(n: int = 2000, seed: int = 0) -> np.ndarray:

@@ -12,10 +12,10 @@ import pytest
 from scipy.spatial.transform import Rotation
 from synthetic import blob_model
 
-from workbench.cage import enclosing_cage
-from workbench.calibrate import calibrate, interpolate_displacements, targets_from_model
 from workbench.errors import FeaturePointError, WorkbenchError
+from workbench.geometry.cage import enclosing_cage
 from workbench.model import FeaturePoint
+from workbench.prepare.calibrate import calibrate, interpolate_displacements, targets_from_model
 
 TOL = 1e-9
 
@@ -177,7 +177,7 @@ def generic_a():
 
 def test_generic_a_to_generic_b(generic_a):
     """The issue's case: every point on target, no fold, nothing repaired."""
-    from workbench.calibrate import load_targets
+    from workbench.prepare.calibrate import load_targets
 
     T, _, target = load_targets("generic-b")
     out, rep = calibrate(generic_a, T, target_surface=(target.skin.vertices, target.skin.faces))
@@ -193,7 +193,7 @@ def test_generic_a_to_song(generic_a, third_party):
     """song.fdp is inconsistent (two lip-corner pairs on one vertex each, 2.1 above 2.10):
     the repair policy separates the pairs, drops 2.1 (the point the other targets
     contradict most) and untangles what folds remain; every other point is on target."""
-    from workbench.calibrate import load_targets
+    from workbench.prepare.calibrate import load_targets
 
     T, _, song = load_targets(third_party("crystal_ttvs", "song.fdp"))
     out, rep = calibrate(generic_a, T)

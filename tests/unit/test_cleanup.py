@@ -1,4 +1,4 @@
-"""Tests of workbench.cleanup on face-like grids with known defects."""
+"""Tests of workbench.prepare.cleanup on face-like grids with known defects."""
 
 from __future__ import annotations
 
@@ -12,10 +12,10 @@ from grids import face_grid
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from workbench import topology as T
-from workbench.cleanup import OPENING_FEATURE_POINTS, STEPS, clean
 from workbench.errors import ModelError, WorkbenchError
+from workbench.geometry import topology as T
 from workbench.model import FaceModel, FeaturePoint, Part
+from workbench.prepare.cleanup import OPENING_FEATURE_POINTS, STEPS, clean
 
 pytest.importorskip("pymeshlab")
 

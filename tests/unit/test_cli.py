@@ -51,8 +51,8 @@ def test_standard_tables(table, count):
 
 
 def test_fap_info_json_on_generated_file(tmp_path):
-    from workbench.fap import FapStream, frame_from_values
-    from workbench.fapfile import write_fap
+    from workbench.animation.fap import FapStream, frame_from_values
+    from workbench.animation.fapfile import write_fap
 
     path = tmp_path / "two.fap"
     frames = [frame_from_values({"open_jaw": 100 * k, 19: -5}, number=k) for k in range(3)]
@@ -119,8 +119,8 @@ def test_render_writes_png(tmp_path):
 
 
 def _small_fap(path):
-    from workbench.fap import FapStream, frame_from_values
-    from workbench.fapfile import write_fap
+    from workbench.animation.fap import FapStream, frame_from_values
+    from workbench.animation.fapfile import write_fap
 
     frames = [frame_from_values({"open_jaw": 300 * k, "raise_l_cornerlip": 100 * k}, number=k)
               for k in range(3)]
@@ -129,7 +129,7 @@ def _small_fap(path):
 
 
 def test_pose_changes_the_picture(tmp_path):
-    from workbench.render import read_png
+    from workbench.view.render import read_png
 
     a, b = tmp_path / "neutral.png", tmp_path / "open.png"
     assert facewb("pose", "-o", str(a), "--size", "320x240").returncode == 0

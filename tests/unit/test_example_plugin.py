@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from synthetic import blob_model
 
-from workbench.plugin import _LOADED, available, discover, load_plugin
-from workbench.session import Session
+from workbench.view.plugin import _LOADED, available, discover, load_plugin
+from workbench.view.session import Session
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "docs" / "example_plugin"
 

@@ -7,29 +7,30 @@ for generic-a and 3 s for generic-b) and shared by the tests.
 from __future__ import annotations
 
 import filecmp
+import re
 from functools import cache
 from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
-
-from workbench import topology
-from workbench.errors import ModelError
-from workbench.facegen import VARIANTS
-from workbench.facegen.build import make_head
-from workbench.facegen.dataset import write_model
-from workbench.facegen.head import (
+from facewb_datasets.facegen import VARIANTS
+from facewb_datasets.facegen.build import make_head
+from facewb_datasets.facegen.dataset import write_model
+from facewb_datasets.facegen.head import (
     HeadShape,
     Superellipsoid,
     _exit_distance,
     direction_to_domain,
     domain_to_direction,
 )
-from workbench.facegen.landmarks import _subnasale
-from workbench.facegen.openings import _assemble, offset_rings, stitch
-from workbench.facegen.triangulate import points_in_polygon
+from facewb_datasets.facegen.landmarks import _subnasale
+from facewb_datasets.facegen.openings import _assemble, offset_rings, stitch
+from facewb_datasets.facegen.triangulate import points_in_polygon
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from workbench.errors import ModelError
+from workbench.geometry import topology
 
 REPO = Path(__file__).resolve().parents[2]
 NAMES = list(VARIANTS)
@@ -337,7 +338,7 @@ def test_topology_measures(name):
 
 
 def test_cleanup_leaves_the_models_alone():
-    from workbench.cleanup import clean
+    from workbench.prepare.cleanup import clean
 
     for name in NAMES:
         m = model(name)
@@ -453,7 +454,7 @@ def ray_hits(mesh, origin, points):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_accessories_inside_the_head(name):
-    from workbench.render import part_to_polydata
+    from workbench.view.render import part_to_polydata
 
     m = model(name)
     c = np.asarray(VARIANTS[name].shape.centre)
@@ -481,7 +482,7 @@ def test_hairline_runs_along_edges(name):
     # the seam vertices lie on the hairline, take the halfway colour, and
     # consecutive ones (by azimuth) are joined by edges, so the colour edge
     # follows the mesh instead of cutting triangles into a staircase
-    from workbench.facegen.colours import hairline_height
+    from facewb_datasets.facegen.colours import hairline_height
 
     m = model(name)
     V, F = m.skin.vertices, m.skin.faces
@@ -572,20 +573,36 @@ def test_committed_dataset_is_the_generated_one(name, tmp_path):
         pytest.fail(f"{folder}: the committed dataset is missing")
     write_model(model(name), tmp_path)
     for f in (f"{name}.wrl", f"{name}.fp.json", "README.md"):
-        assert filecmp.cmp(tmp_path / f, folder / f, shallow=False), f
+        if not filecmp.cmp(tmp_path / f, folder / f, shallow=False):
+            # another CPU's BLAS kernels may change the last bits of a float: the same
+            # text, with every number equal to 1e-12 of its size, is the same dataset
+            _assert_same_text_and_numbers(tmp_path / f, folder / f)
     for view in ("front", "side", "three-quarter"):
         assert (folder / f"{view}.png").stat().st_size > 10_000, view
+
+
+_NUMBER = re.compile(r"-?\d+(?:\.\d*)?(?:[eE][-+]?\d+)?")
+
+
+def _assert_same_text_and_numbers(made: Path, committed: Path) -> None:
+    a, b = made.read_text(encoding="utf-8"), committed.read_text(encoding="utf-8")
+    assert _NUMBER.split(a) == _NUMBER.split(b), f"{committed.name}: the text differs"
+    x = np.array([float(s) for s in _NUMBER.findall(a)])
+    y = np.array([float(s) for s in _NUMBER.findall(b)])
+    assert x.shape == y.shape, committed.name
+    np.testing.assert_allclose(x, y, rtol=1e-12, atol=1e-9, err_msg=committed.name)
 
 
 def test_regeneration_from_scratch(tmp_path):
     # a fresh generation through the command line (write_dataset), independent of the
     # cached models
-    from workbench.facegen.__main__ import main
+    from facewb_datasets.facegen.__main__ import main
 
     assert main(["--out", str(tmp_path), "generic-a"]) == 0
     folder = REPO / "datasets" / "generic-a"
     for f in ("generic-a.wrl", "generic-a.fp.json", "README.md"):
-        assert filecmp.cmp(tmp_path / "generic-a" / f, folder / f, shallow=False), f
+        if not filecmp.cmp(tmp_path / "generic-a" / f, folder / f, shallow=False):
+            _assert_same_text_and_numbers(tmp_path / "generic-a" / f, folder / f)
 
 
 @pytest.mark.parametrize("name", NAMES)

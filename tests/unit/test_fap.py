@@ -7,8 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from workbench.errors import WorkbenchError
-from workbench.fap import (
+from workbench.animation.fap import (
     FAP_SLOTS,
     ExpressionParam,
     FapFrame,
@@ -21,6 +20,7 @@ from workbench.fap import (
     hold_values,
     iter_held,
 )
+from workbench.errors import WorkbenchError
 
 
 def _frame(number, values=None, viseme=None, expression=None):
@@ -299,7 +299,7 @@ def test_sequence_container():
 
 
 def test_gaps_in_frame_numbers_are_held_in_time():
-    from workbench.fap import frame_from_values, iter_held, iter_timed
+    from workbench.animation.fap import frame_from_values, iter_held, iter_timed
 
     frames = [frame_from_values({"open_jaw": v}, number=n) for n, v in ((0, 100), (3, 400),
                                                                          (4, 500))]

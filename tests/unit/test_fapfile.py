@@ -12,8 +12,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from workbench.errors import WorkbenchError
-from workbench.fap import (
+from workbench.animation.fap import (
     FAP_SLOTS,
     ExpressionParam,
     FapFrame,
@@ -23,7 +22,7 @@ from workbench.fap import (
     hold_values,
     iter_held,
 )
-from workbench.fapfile import (
+from workbench.animation.fapfile import (
     FapFormatWarning,
     fap_info,
     iter_fap,
@@ -31,6 +30,7 @@ from workbench.fapfile import (
     read_fap,
     write_fap,
 )
+from workbench.errors import WorkbenchError
 
 
 def mask(*faps: int, n: int = 68, sep: str = " ") -> str:

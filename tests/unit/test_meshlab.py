@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pyvista as pv
 
-from workbench.meshlab import hausdorff_distance, self_intersecting_faces
+from workbench.geometry.meshlab import hausdorff_distance, self_intersecting_faces
 
 
 def _arrays(mesh):

@@ -18,9 +18,8 @@ from hypothesis import strategies as st
 from slit_face import slit_face
 
 from workbench import mpeg4
-from workbench.errors import WorkbenchError
-from workbench.fap import ExpressionParam, VisemeParam, frame_from_values
-from workbench.motion import (
+from workbench.animation.fap import ExpressionParam, VisemeParam, frame_from_values
+from workbench.animation.motion import (
     blend_expressions,
     blend_visemes,
     complete_lip_pairs,
@@ -29,6 +28,7 @@ from workbench.motion import (
     motion,
     rotation_matrix,
 )
+from workbench.errors import WorkbenchError
 
 AXES = {"left": (1, 0, 0), "right": (-1, 0, 0), "up": (0, 1, 0), "down": (0, -1, 0),
         "forward": (0, 0, 1)}

@@ -15,7 +15,7 @@ import pytest
 from synthetic import blob_model
 
 from workbench.errors import ParseError, WorkbenchError
-from workbench.photos import (
+from workbench.prepare.photos import (
     OrthoCamera,
     PhotoPoints,
     fit_camera,
@@ -23,7 +23,7 @@ from workbench.photos import (
     targets_from_photos,
     write_photo_points,
 )
-from workbench.render import render_photo
+from workbench.view.render import render_photo
 
 
 def _mask(png):
@@ -121,8 +121,8 @@ def test_generic_b_from_its_own_photos_calibrates_generic_a(tmp_path):
     generic-a calibrated onto them. Points both views see come back exactly (1e-9 of the
     face size); points only the front sees take their depth from the mirror partner, exact
     for a symmetric face (1e-6); the calibrated skin points land on the recovered targets."""
-    from workbench.calibrate import calibrate
     from workbench.datasets import resolve_model
+    from workbench.prepare.calibrate import calibrate
 
     a, b = resolve_model("generic-a"), resolve_model("generic-b")
     front = render_photo(b, "front", tmp_path / "front.png", size=(600, 600))

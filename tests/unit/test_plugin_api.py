@@ -8,8 +8,8 @@ from synthetic import blob_model
 
 from workbench.api import Workbench
 from workbench.errors import WorkbenchError
-from workbench.plugin import Layer, LayerMesh, Param, PluginParamError, resolve_params
-from workbench.session import Session
+from workbench.view.plugin import Layer, LayerMesh, Param, PluginParamError, resolve_params
+from workbench.view.session import Session
 
 
 def test_param_parse_and_validate():

@@ -7,7 +7,7 @@ import textwrap
 
 import pytest
 
-from workbench.plugin import _LOADED, PluginLoadError, available, discover, load_plugin
+from workbench.view.plugin import _LOADED, PluginLoadError, available, discover, load_plugin
 
 
 @pytest.fixture

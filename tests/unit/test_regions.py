@@ -11,8 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial import Delaunay
 
-from workbench import regions
 from workbench.errors import ModelError, WorkbenchError
+from workbench.geometry import regions
 
 
 def random_mesh(seed: int, n: int, holes: int = 0):

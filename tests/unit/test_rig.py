@@ -20,12 +20,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from slit_face import EYE, skin_mesh, slit_face
 
-from workbench import mpeg4, regions
+from workbench import mpeg4
+from workbench.animation.fap import ExpressionParam, VisemeParam, frame_from_values
+from workbench.animation.motion import blend_expressions, blend_visemes
+from workbench.animation.rig import build_rig, smoothstep
 from workbench.errors import FeaturePointError, WorkbenchError
-from workbench.fap import ExpressionParam, VisemeParam, frame_from_values
+from workbench.geometry import regions
 from workbench.model import FeaturePoint
-from workbench.motion import blend_expressions, blend_visemes
-from workbench.rig import build_rig, smoothstep
 
 AXES = {"left": (1, 0, 0), "right": (-1, 0, 0), "up": (0, 1, 0), "down": (0, -1, 0),
         "forward": (0, 0, 1)}
@@ -551,7 +552,7 @@ def test_the_lower_lip_does_not_follow_open_jaw(generic_rigs):
 
 def test_xface_joy_frame_75_smiles(third_party, generic_rigs):
     """Xface joy at its most active frame: corners up, lower lip whole, no fold."""
-    from workbench.fapfile import read_fap
+    from workbench.animation.fapfile import read_fap
 
     values = read_fap(third_party("xface", "joy.fap")).values_held()[75]
     assert values[12] == values[13] == values[59] == values[60] == 150
@@ -579,7 +580,7 @@ def test_xface_joy_frame_75_smiles(third_party, generic_rigs):
 
 def test_vreng_surprise_moves_the_inner_lip_with_the_outer(third_party, generic_rigs):
     """VREng sends only outer-lip FAPs: the inner contour takes their values."""
-    from workbench.fapfile import read_fap
+    from workbench.animation.fapfile import read_fap
 
     values = read_fap(third_party("vreng", "surp.fap")).values_held()[13]
     assert not values[4:14].any() and values[52] == -997
@@ -619,7 +620,7 @@ def test_default_distances_fall_back_to_the_face_size_without_fapu():
     still fails, naming it."""
     from synthetic import blob_model
 
-    from workbench.rig import FAPU_PER_SIZE
+    from workbench.animation.rig import FAPU_PER_SIZE
 
     m = blob_model()  # one pupil only: ES0 is unmeasurable
     rig = build_rig(m)

@@ -18,12 +18,12 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from workbench import rig as rigmod
-from workbench.cage import enclosing_cage
-from workbench.fap import frame_from_values
+from workbench.animation import rig as rigmod
+from workbench.animation.fap import frame_from_values
+from workbench.geometry.cage import enclosing_cage
+from workbench.geometry.sibson import sibson_coordinates
+from workbench.geometry.topology import flipped_faces_against
 from workbench.mpeg4 import library
-from workbench.sibson import sibson_coordinates
-from workbench.topology import flipped_faces_against
 
 # -- the exclusion against a brute-force oracle ----------------------------------------
 
@@ -185,7 +185,7 @@ def test_xface_joy_and_anger_fold_no_skin(third_party, generic, clip):
     """Xface joy / anger at frame 75 (corners raised 150 MNS and drawn back, lower lip
     lowered 327 MNS): no skin triangle turns over on generic-a and generic-b (14 and 13
     on generic-b before)."""
-    from workbench.fapfile import read_fap
+    from workbench.animation.fapfile import read_fap
 
     values = read_fap(third_party("xface", clip)).values_held()[75]
     for rig in generic:

@@ -20,9 +20,9 @@ import pytest
 from scipy.spatial import cKDTree
 
 from workbench import mpeg4
-from workbench.motion import kinematics, motion
-from workbench.rig import build_rig
-from workbench.topology import flipped_faces_against
+from workbench.animation.motion import kinematics, motion
+from workbench.animation.rig import build_rig
+from workbench.geometry.topology import flipped_faces_against
 
 # Building the rigs of generic-b and song takes seconds (Sibson passes, edge distances).
 pytestmark = pytest.mark.slow
@@ -46,7 +46,7 @@ def song_rig():
 
 
 def held_frame(path, k: int) -> np.ndarray:
-    from workbench.fapfile import read_fap
+    from workbench.animation.fapfile import read_fap
 
     return read_fap(path).values_held()[k]
 

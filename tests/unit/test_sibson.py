@@ -1,4 +1,4 @@
-"""Properties of exact Sibson coordinates (workbench.sibson).
+"""Properties of exact Sibson coordinates (workbench.geometry.sibson).
 
 Every property below holds exactly for Sibson coordinates, so the tolerances are
 rounding-level and stated per test. Site sets include the degenerate ones that a
@@ -16,9 +16,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.spatial import ConvexHull, cKDTree
 
-from workbench import sibson as S
-from workbench.cage import enclosing_cage
 from workbench.errors import WorkbenchError
+from workbench.geometry import sibson as S
+from workbench.geometry.cage import enclosing_cage
 
 
 def face_like(n: int = 84, seed: int = 0, mirror: bool = False) -> np.ndarray:

@@ -19,8 +19,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial import ConvexHull, HalfspaceIntersection, cKDTree
 
-from workbench import sibson as S
-from workbench.cage import enclosing_cage
+from workbench.geometry import sibson as S
+from workbench.geometry.cage import enclosing_cage
 
 ORACLE_ATOL = 1e-9  # brute force vs exact, absolute, per coordinate
 

@@ -1,4 +1,4 @@
-"""Target consistency (workbench.targets) against analytic cases.
+"""Target consistency (workbench.prepare.targets) against analytic cases.
 
 Leave-one-out oracle: Sibson interpolation reproduces affine fields exactly
 (linear precision), so under an affine map of the targets every point's
@@ -11,9 +11,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from workbench.cage import enclosing_cage
 from workbench.errors import WorkbenchError
-from workbench.targets import (
+from workbench.geometry.cage import enclosing_cage
+from workbench.prepare.targets import (
     coincident_targets,
     describe_inversion,
     leave_one_out_errors,

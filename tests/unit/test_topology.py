@@ -1,4 +1,4 @@
-"""Tests of workbench.topology against analytic cases, brute force and MeshLab."""
+"""Tests of workbench.geometry.topology against analytic cases, brute force and MeshLab."""
 
 from __future__ import annotations
 
@@ -11,8 +11,8 @@ from grids import face_grid, grid
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from workbench import topology as T
 from workbench.errors import ModelError
+from workbench.geometry import topology as T
 
 # -- mesh builders -----------------------------------------------------------
 

@@ -1,4 +1,4 @@
-"""Untangling (workbench.untangle) against analytic oracles.
+"""Untangling (workbench.geometry.untangle) against analytic oracles.
 
 Oracle: an affine displacement is biharmonic, so when a deformation is affine
 except for one vertex pushed across its neighbours, the biharmonic patch must
@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from workbench.errors import ModelError
-from workbench.topology import flipped_faces_against
-from workbench.untangle import untangle
+from workbench.geometry.topology import flipped_faces_against
+from workbench.geometry.untangle import untangle
 
 
 def _grid(n=15, size=14.0):

@@ -24,8 +24,8 @@ from browsing import (
     wait_for_picture,
 )
 
-from workbench.fap import FapStream, frame_from_values
-from workbench.fapfile import write_fap
+from workbench.animation.fap import FapStream, frame_from_values
+from workbench.animation.fapfile import write_fap
 
 # -- tests -------------------------------------------------------------------
 

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from workbench.app.workspace import Workspace
-from workbench.render import facing_feature_points
+from workbench.view.render import facing_feature_points
 
 
 @pytest.fixture(scope="module")

@@ -190,11 +190,11 @@ def test_given_mesh_file_saves_next_to_itself(tmp_path, generic):
 
 
 def test_background_rig_build_queues_faps_and_the_later_request_wins(ws, monkeypatch):
-    import workbench.rig
+    import workbench.animation.rig
 
     built = []
-    real = workbench.rig.build_rig
-    monkeypatch.setattr(workbench.rig, "build_rig",
+    real = workbench.animation.rig.build_rig
+    monkeypatch.setattr(workbench.animation.rig, "build_rig",
                         lambda model, **kw: built.append(model.name) or real(model, **kw))
     ws.load_model("generic-b")
     job_b = ws.rig_job()

@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 from uploads import defective, upload_files
 
-from workbench import topology
 from workbench.app.modelimport import cleanup_summary, read_upload
 from workbench.app.workspace import Workspace
-from workbench.cleanup import clean
 from workbench.datasets import resolve_model
 from workbench.errors import ParseError, WorkbenchError
+from workbench.geometry import topology
 from workbench.model import Part
+from workbench.prepare.cleanup import clean
 
 BAD = Path(__file__).resolve().parents[1] / "data" / "bad"
 

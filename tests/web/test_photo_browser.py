@@ -26,8 +26,8 @@ from browsing import (
 )
 
 from workbench.datasets import resolve_model
-from workbench.photos import read_photo_points, write_photo_points
-from workbench.render import render_photo
+from workbench.prepare.photos import read_photo_points, write_photo_points
+from workbench.view.render import render_photo
 
 #: Calibration plus four renders on a loaded 2-core machine; Use builds a rig.
 CALIBRATE_TIMEOUT_MS = 120_000

@@ -2,9 +2,9 @@
 
 Oracles: photos of generic-b rendered with their exact cameras
 (``render_photo``): calibrating generic-a from them puts generic-b's feature
-points back within 1e-9 of the face size (the tolerance ``workbench.photos``
+points back within 1e-9 of the face size (the tolerance ``workbench.prepare.photos``
 documents for sidecars with cameras); the camera formulas of
-``workbench.photos`` for the effect of a drag on a target (analytic); the
+``workbench.prepare.photos`` for the effect of a drag on a target (analytic); the
 identity for untouched default points (they are the model's own projection,
 so the fitted cameras reproduce the model); the rendered photo's pixels for
 the drawn outline; a brute-force edge loop for the silhouette edges.
@@ -34,8 +34,8 @@ from workbench.app.photocal import (
 from workbench.datasets import resolve_model
 from workbench.errors import ParseError, WorkbenchError
 from workbench.model import fp_sort_key
-from workbench.photos import read_photo_points, write_photo_points
-from workbench.render import render_photo
+from workbench.prepare.photos import read_photo_points, write_photo_points
+from workbench.view.render import render_photo
 
 SIZE = (480, 480)
 

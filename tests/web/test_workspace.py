@@ -8,12 +8,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from workbench import mpeg4
+from workbench.animation.fap import ExpressionParam, FapStream, VisemeParam, frame_from_values
+from workbench.animation.fapfile import write_fap
 from workbench.app.workspace import Workspace
 from workbench.errors import ParseError, WorkbenchError
-from workbench.fap import ExpressionParam, FapStream, VisemeParam, frame_from_values
-from workbench.fapfile import write_fap
-from workbench.plugin import PluginParamError
-from workbench.render import read_png
+from workbench.view.plugin import PluginParamError
+from workbench.view.render import read_png
 
 
 @pytest.fixture(scope="module")

@@ -2,6 +2,6 @@
 
 from __future__ import annotations
 
-from .server import make_app, serve
+from workbench.app.server import make_app, serve
 
 __all__ = ["make_app", "serve"]

@@ -11,9 +11,9 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from ..errors import FeaturePointError
-from ..model import FaceModel, FeaturePoint
-from ..mpeg4 import ConstraintReport, is_feature_point_id
+from workbench.errors import FeaturePointError
+from workbench.model import FaceModel, FeaturePoint
+from workbench.mpeg4 import ConstraintReport, is_feature_point_id
 
 #: Flags that say how a point's position was obtained; a hand edit voids them.
 POSITION_FLAGS = ("rebound", "derived", "snapped")

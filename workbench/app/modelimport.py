@@ -6,7 +6,7 @@ that extension dispatch, a feature-point file next to the mesh and relative
 references between the files work as for files on disk. Errors name the
 uploaded file (and line), never the temporary copy.
 
-:func:`cleanup_summary` says what :func:`workbench.cleanup.clean` would
+:func:`cleanup_summary` says what :func:`workbench.prepare.cleanup.clean` would
 change, in the rows and notes the page's import card shows.
 """
 
@@ -20,10 +20,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TypeVar
 
-from ..cleanup import CleanupReport
-from ..errors import ParseError, WorkbenchError
-from ..io import MESH_READERS, POINT_READERS, load_model
-from ..model import FaceModel, Provenance
+from workbench.errors import ParseError, WorkbenchError
+from workbench.io import MESH_READERS, POINT_READERS, load_model
+from workbench.model import FaceModel, Provenance
+from workbench.prepare.cleanup import CleanupReport
 
 T = TypeVar("T")
 
@@ -168,7 +168,7 @@ def read_upload(
                     f"{mesh}: could not be read ({type(exc).__name__}: "
                     f"{str(exc).replace(str(tmp) + os.sep, '')})") from None
         if pts_name is None:
-            from ..io import points_file_for
+            from workbench.io import points_file_for
 
             found = points_file_for(tmp / mesh)
             pts_name = found.name if found is not None else None
@@ -201,7 +201,7 @@ class CleanupSummary:
     title
         One line: the model and "nothing to fix" or the number of changes.
     changed
-        Whether :func:`~workbench.cleanup.clean` changes the model.
+        Whether :func:`~workbench.prepare.cleanup.clean` changes the model.
     rows
         ``(label, count)`` of each kind of change with a non-zero count
         (:data:`CLEANUP_ROWS`, then the re-bound feature points).
@@ -222,14 +222,14 @@ class CleanupSummary:
 
 def cleanup_summary(model_name: str, report: CleanupReport, units: str = "unknown"
                     ) -> CleanupSummary:
-    """Summarise a :class:`~workbench.cleanup.CleanupReport` for the page.
+    """Summarise a :class:`~workbench.prepare.cleanup.CleanupReport` for the page.
 
     Parameters
     ----------
     model_name
         Named in the title.
     report
-        From :func:`workbench.cleanup.clean` on the model.
+        From :func:`workbench.prepare.cleanup.clean` on the model.
     units
         The model's units, for the re-bound distances.
     """

@@ -31,15 +31,15 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from ..errors import WorkbenchError
-from ..render import render_model
-from .photocal import (
+from workbench.app.photocal import (
     VIEWS,
     CalibrationResult,
     PhotoCalibration,
     check_output_dir,
     run_calibration,
 )
+from workbench.errors import WorkbenchError
+from workbench.view.render import render_model
 
 #: Pixel size of each before / after render.
 RENDER_SIZE = (320, 320)

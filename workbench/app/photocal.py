@@ -3,16 +3,16 @@
 The page's *Calibrate from photos* panel (:mod:`workbench.app.photo_panel`) is
 a thin adapter over one :class:`PhotoCalibration`: a front and a side photo
 (PNG or JPEG uploads), each with its 2D feature points in pixels
-(:class:`workbench.photos.PhotoPoints`), which come from an uploaded sidecar
+(:class:`workbench.prepare.photos.PhotoPoints`), which come from an uploaded sidecar
 or, without one, from the current model projected with a default camera
 (:func:`default_camera`). The user drags the points; :meth:`~PhotoCalibration.targets`
-and :func:`run_calibration` call :func:`workbench.photos.targets_from_photos`
-and :func:`workbench.calibrate.calibrate` exactly as ``facewb calibrate
+and :func:`run_calibration` call :func:`workbench.prepare.photos.targets_from_photos`
+and :func:`workbench.prepare.calibrate.calibrate` exactly as ``facewb calibrate
 --front --side`` does; :meth:`~PhotoCalibration.save` writes the calibrated
 model (:func:`workbench.io.save_model`), the two photos, their sidecars and
 the report.
 
-Pixel coordinates follow :mod:`workbench.photos`: ``u`` to the right, ``v``
+Pixel coordinates follow :mod:`workbench.prepare.photos`: ``u`` to the right, ``v``
 downwards, from the image's top left corner; model units are the model's.
 
 A method that fails (an image that is not a PNG or JPEG, a malformed sidecar,
@@ -33,10 +33,10 @@ from typing import Any
 
 import numpy as np
 
-from ..atomic import atomic_write
-from ..errors import WorkbenchError
-from ..model import FaceModel, fp_sort_key
-from ..photos import (
+from workbench.atomic import atomic_write
+from workbench.errors import WorkbenchError
+from workbench.model import FaceModel, fp_sort_key
+from workbench.prepare.photos import (
     VIEWS,
     OrthoCamera,
     PhotoPoints,
@@ -53,7 +53,7 @@ MAX_UPLOAD_BYTES = 30_000_000
 IMAGE_FORMATS = {"PNG": "png", "JPEG": "jpg"}
 #: Fraction of the image the model's projected bounding box fills with the default camera.
 DEFAULT_FILL = 0.8
-#: Unit vector from the face towards the camera of each view (see workbench.photos).
+#: Unit vector from the face towards the camera of each view (see workbench.prepare.photos).
 VIEW_DIRECTIONS = {"front": np.array([0.0, 0.0, 1.0]), "side": np.array([1.0, 0.0, 0.0])}
 #: Part roles whose outline is drawn over the photos (the interior ones are hidden).
 OUTLINE_ROLES = ("skin", "eyeball_l", "eyeball_r")
@@ -110,7 +110,7 @@ def default_camera(
 ) -> OrthoCamera:
     """The camera that fits the model's bounding box to an image, centred.
 
-    Orthographic as :mod:`workbench.photos` assumes: the front view sees x
+    Orthographic as :mod:`workbench.prepare.photos` assumes: the front view sees x
     (right) and y (up), the side view -z (right) and y. The projected box
     fills ``fill`` of the image in its limiting direction.
 
@@ -144,7 +144,7 @@ def default_camera(
 
 def facing_points(model: FaceModel, view: str) -> list[str]:
     """The model's feature points a camera of ``view`` sees, in the standard's order."""
-    from ..render import facing_feature_points
+    from workbench.view.render import facing_feature_points
 
     _check_view(view)
     lo, hi = model.bounds
@@ -281,7 +281,7 @@ class Photo:
         return IMAGE_FORMATS[self.format]
 
     def photo_points(self, image: str | None = None) -> PhotoPoints:
-        """The points as :func:`workbench.photos.targets_from_photos` takes them."""
+        """The points as :func:`workbench.prepare.photos.targets_from_photos` takes them."""
         return PhotoPoints(self.view, self.size, dict(self.points), self.camera,
                            image if image is not None else self.name)
 
@@ -292,7 +292,7 @@ class CalibrationResult:
 
     prior: FaceModel
     model: FaceModel
-    report: Any  # workbench.calibrate.CalibrationReport
+    report: Any  # workbench.prepare.calibrate.CalibrationReport
     photo_report: PhotoReport
     targets: Mapping[str, np.ndarray]
     photos: Mapping[str, PhotoPoints] = field(default_factory=dict)
@@ -342,9 +342,9 @@ def run_calibration(
     The same two calls as ``facewb calibrate MODEL --front --side``; meant to
     run in a worker thread (it touches no page state). ``progress(fraction,
     text)`` is called before each step; ``options`` go to
-    :func:`workbench.calibrate.calibrate`.
+    :func:`workbench.prepare.calibrate.calibrate`.
     """
-    from ..calibrate import calibrate
+    from workbench.prepare.calibrate import calibrate
 
     def tell(fraction: float, text: str) -> None:
         if progress is not None:
@@ -397,7 +397,7 @@ class PhotoCalibration:
 
     @staticmethod
     def _with_sidecar(photo: Photo, name: str, data: bytes) -> Photo:
-        from .modelimport import read_uploaded_file
+        from workbench.app.modelimport import read_uploaded_file
 
         name = Path(name or f"{photo.view}.json").name
         pp = read_uploaded_file(name, data, read_photo_points, MAX_UPLOAD_BYTES,
@@ -506,7 +506,7 @@ class PhotoCalibration:
 
         The sidecar's camera when it has one; else the least-squares camera of
         the points against the model's feature points
-        (:func:`workbench.photos.fit_camera`), so the drawing shows the misfit
+        (:func:`workbench.prepare.photos.fit_camera`), so the drawing shows the misfit
         that remains after the best scale and offset; the default camera when
         fewer than two points are on the model.
         """
@@ -589,7 +589,7 @@ class PhotoCalibration:
             is not a writable directory (:func:`check_output_dir`; nothing is
             written then).
         """
-        from ..io import save_model
+        from workbench.io import save_model
 
         self.check_saveable()
         res = self.result

@@ -25,13 +25,13 @@ from typing import Any
 
 os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
 
-from .. import mpeg4  # noqa: E402
-from ..errors import WorkbenchError  # noqa: E402
-from ..fap import FIRST_LOW_LEVEL, ExpressionParam, VisemeParam  # noqa: E402
-from ..plugin import Param, available  # noqa: E402
-from .gate import SessionGate, gate_middleware  # noqa: E402
-from .photo_panel import build_photo_panel  # noqa: E402
-from .workspace import RigNotReady, Workspace  # noqa: E402
+from workbench import mpeg4  # noqa: E402
+from workbench.animation.fap import FIRST_LOW_LEVEL, ExpressionParam, VisemeParam  # noqa: E402
+from workbench.app.gate import SessionGate, gate_middleware  # noqa: E402
+from workbench.app.photo_panel import build_photo_panel  # noqa: E402
+from workbench.app.workspace import RigNotReady, Workspace  # noqa: E402
+from workbench.errors import WorkbenchError  # noqa: E402
+from workbench.view.plugin import Param, available  # noqa: E402
 
 #: Colour maps offered for ``cmap`` parameters (the plugin's default is added).
 CMAPS = ("viridis", "magma_r", "Reds", "coolwarm", "RdBu_r", "plasma", "cividis", "turbo")

@@ -2,9 +2,9 @@
 
 The trame server (:mod:`workbench.app.server`) is a thin adapter over one
 :class:`Workspace`: every widget calls a method here, and every picture comes
-from :meth:`Workspace.draw`, which asks :mod:`workbench.render` to draw either
-the posed model (:func:`~workbench.render.add_model`) or a plugin's layer
-(:func:`~workbench.render.layer_plotter`). No analysis is done here.
+from :meth:`Workspace.draw`, which asks :mod:`workbench.view.render` to draw either
+the posed model (:func:`~workbench.view.render.add_model`) or a plugin's layer
+(:func:`~workbench.view.render.layer_plotter`). No analysis is done here.
 
 A method that fails (a bad upload, a malformed ``.fap``, a bad plugin
 parameter) raises :class:`~workbench.errors.WorkbenchError` and leaves the
@@ -20,10 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from .. import mpeg4
-from ..datasets import DEFAULT_MODEL, list_datasets, resolve_model
-from ..errors import WorkbenchError
-from ..fap import (
+from workbench import mpeg4
+from workbench.animation.fap import (
     FIRST_LOW_LEVEL,
     ExpressionParam,
     FapFrame,
@@ -31,8 +29,12 @@ from ..fap import (
     frame_from_values,
     iter_held,
 )
-from ..plugin import Layer, load_plugin, resolve_params, run_plugin
-from ..render import (
+from workbench.app.fpedit import move_feature_point, violation_messages
+from workbench.app.modelimport import CleanupSummary, cleanup_summary, read_upload
+from workbench.datasets import DEFAULT_MODEL, list_datasets, resolve_model
+from workbench.errors import WorkbenchError
+from workbench.view.plugin import Layer, load_plugin, resolve_params, run_plugin
+from workbench.view.render import (
     add_feature_point_labels,
     add_model,
     layer_plotter,
@@ -41,9 +43,7 @@ from ..render import (
     snapshot,
     write_png,
 )
-from ..session import Session
-from .fpedit import move_feature_point, violation_messages
-from .modelimport import CleanupSummary, cleanup_summary, read_upload
+from workbench.view.session import Session
 
 #: Largest ``.fap`` upload accepted (bytes); the page holds the whole file.
 MAX_UPLOAD_BYTES = 50_000_000
@@ -58,7 +58,7 @@ class RigNotReady(WorkbenchError):
 
 @dataclass(frozen=True)
 class Cleanup:
-    """What :func:`workbench.cleanup.clean` would do to an imported model.
+    """What :func:`workbench.prepare.cleanup.clean` would do to an imported model.
 
     Attributes
     ----------
@@ -208,7 +208,7 @@ class Workspace:
         ParseError, WorkbenchError
             See :func:`~workbench.app.modelimport.read_upload`.
         """
-        from ..cleanup import clean
+        from workbench.prepare.cleanup import clean
 
         upload = read_upload(files, points)
         cleaned, report = clean(upload.model)
@@ -227,10 +227,10 @@ class Workspace:
     def clean(self) -> CleanupSummary:
         """Replace the primary model by its cleaned version (undoable); returns the new summary.
 
-        The feature points follow their vertices (:func:`workbench.cleanup.clean`);
+        The feature points follow their vertices (:func:`workbench.prepare.cleanup.clean`);
         the rig has to be built again.
         """
-        from ..cleanup import clean
+        from workbench.prepare.cleanup import clean
 
         if self.cleanup is None:
             cleaned, _ = clean(self.model)
@@ -337,7 +337,7 @@ class Workspace:
             :meth:`default_points_path`. Must end in ``.fp.json``, in an
             existing directory.
         """
-        from ..io.points import write_points
+        from workbench.io.points import write_points
 
         path = Path(path).expanduser() if path else self.default_points_path()
         if not path.name.lower().endswith(".fp.json"):
@@ -505,8 +505,8 @@ class Workspace:
         WorkbenchError
             Empty, too large, or without frames.
         """
-        from ..fapfile import read_fap
-        from .modelimport import read_uploaded_file
+        from workbench.animation.fapfile import read_fap
+        from workbench.app.modelimport import read_uploaded_file
 
         name = Path(name or "upload.fap").name
         seq = read_uploaded_file(name, data, read_fap, MAX_UPLOAD_BYTES, "upload.fap")
@@ -652,7 +652,7 @@ class Workspace:
         """
         import vtk
 
-        from ..cage import fit_similarity
+        from workbench.geometry.cage import fit_similarity
 
         if self.layer is None or self.plotter is None:
             return None

@@ -17,8 +17,8 @@ import importlib
 from collections.abc import Callable
 from pathlib import Path
 
-from ..errors import WorkbenchError
-from ..model import FaceModel
+from workbench.errors import WorkbenchError
+from workbench.model import FaceModel
 
 # extension -> "module:function"; modules are imported only when used so that
 # reading an OBJ never pays for the VRML parser and vice versa.
@@ -120,11 +120,11 @@ def load_model(path: str | Path, points: str | Path | None = None) -> FaceModel:
         if pfile.name.lower().endswith(".fdp"):
             # An Xface .fdp header declares the FAPU distances; FaceModel.fapu()
             # uses them where the feature points cannot measure one.
-            from .xface_fdp import read_fdp_file
+            from workbench.io.xface_fdp import read_fdp_file
 
             model = model.replace(declared_fapu=read_fdp_file(pfile).fapu)
     elif not model.feature_points:
-        from .known import known_points
+        from workbench.io.known import known_points
 
         fps = known_points(model, path)
         if fps:
@@ -146,7 +146,7 @@ def save_model(model: FaceModel, path: str | Path, points: bool = True) -> list[
     _resolve(MESH_WRITERS[suf])(model, path)
     written = [path]
     if points:
-        from .points import write_points
+        from workbench.io.points import write_points
 
         ppath = path.with_suffix("").with_name(path.stem + POINTS_SUFFIX)
         write_points(model, ppath)

@@ -59,10 +59,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import FeaturePointError, ParseError, WorkbenchError
-from ..model import FaceModel, FeaturePoint, Part, Provenance, fp_sort_key
-from ..mpeg4 import FEATURE_POINT_GROUP_SIZES
-from .points import SNAP_TOLERANCE
+from workbench.errors import FeaturePointError, ParseError, WorkbenchError
+from workbench.io.points import SNAP_TOLERANCE
+from workbench.model import FaceModel, FeaturePoint, Part, Provenance, fp_sort_key
+from workbench.mpeg4 import FEATURE_POINT_GROUP_SIZES
 
 __all__ = ["read_greta", "read_greta_points", "find_greta_points"]
 

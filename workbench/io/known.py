@@ -38,8 +38,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..model import FaceModel, FeaturePoint
-from .points import parse_points, resolve_points
+from workbench.io.points import parse_points, resolve_points
+from workbench.model import FaceModel, FeaturePoint
 
 if TYPE_CHECKING:
     from importlib.resources.abc import Traversable

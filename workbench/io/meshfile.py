@@ -96,10 +96,10 @@ from urllib.parse import quote, unquote
 
 import numpy as np
 
-from ..atomic import atomic_write
-from ..errors import ModelError, ParseError, WorkbenchError
-from ..model import PART_ROLES, FaceModel, Part, Provenance
-from .text import read_text
+from workbench.atomic import atomic_write
+from workbench.errors import ModelError, ParseError, WorkbenchError
+from workbench.io.text import read_text
+from workbench.model import PART_ROLES, FaceModel, Part, Provenance
 
 __all__ = ["read_mesh", "read_obj", "write_obj", "META_TAG"]
 
@@ -339,7 +339,7 @@ def _color_scale(C: np.ndarray, name: str, notes: list[str]) -> np.ndarray | Non
 
 
 def _roles(names: list[str], verts: list[np.ndarray]) -> list[str]:
-    from .vrml import assign_roles  # name-to-role rules shared with the VRML reader
+    from workbench.io.vrml import assign_roles  # name-to-role rules shared with the VRML reader
 
     exact = [n if n in PART_ROLES else None for n in names]
     roles = assign_roles([[n] for n in names], verts)
@@ -833,7 +833,7 @@ def _ply_binary(path: Path, data: bytes, offset: int, order: str,
 def _ply_triangles(V: np.ndarray, lengths: np.ndarray, idx: np.ndarray,
                    notes: list[str]) -> np.ndarray:
     """Triangles of the PLY faces (validated index lists), by the VRML reader's polygon rules."""
-    from .vrml import _PolyStats, _triangulate  # one triangulation for every format
+    from workbench.io.vrml import _PolyStats, _triangulate  # one triangulation for every format
 
     stats = _PolyStats()
     # as a VRML coordIndex: each polygon followed by -1

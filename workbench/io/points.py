@@ -93,11 +93,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic import atomic_write
-from ..errors import FeaturePointError, ParseError, WorkbenchError
-from ..model import FaceModel, FeaturePoint, fp_sort_key
-from ..mpeg4 import is_feature_point_id
-from .text import read_text
+from workbench.atomic import atomic_write
+from workbench.errors import FeaturePointError, ParseError, WorkbenchError
+from workbench.io.text import read_text
+from workbench.model import FaceModel, FeaturePoint, fp_sort_key
+from workbench.mpeg4 import is_feature_point_id
 
 __all__ = [
     "FORMAT",

@@ -5,7 +5,7 @@ from __future__ import annotations
 import gzip
 from pathlib import Path
 
-from ..errors import ParseError, WorkbenchError
+from workbench.errors import ParseError, WorkbenchError
 
 
 def read_text(path: Path, *, latin1_fallback: bool = False, gzipped: bool = False) -> str:

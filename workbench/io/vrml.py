@@ -105,11 +105,11 @@ from urllib.parse import quote, unquote
 
 import numpy as np
 
-from ..atomic import atomic_write
-from ..errors import ParseError
-from ..model import PART_ROLES, FaceModel, Part, Provenance
-from ..transforms import rotation_matrix
-from .text import read_text
+from workbench.atomic import atomic_write
+from workbench.errors import ParseError
+from workbench.geometry.transforms import rotation_matrix
+from workbench.io.text import read_text
+from workbench.model import PART_ROLES, FaceModel, Part, Provenance
 
 __all__ = ["META_TAG", "assign_roles", "read_vrml", "write_vrml"]
 

@@ -47,8 +47,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ParseError, WorkbenchError
-from ..model import FaceModel, Part, Provenance
+from workbench.errors import ParseError, WorkbenchError
+from workbench.model import FaceModel, Part, Provenance
 
 __all__ = ["CandideUnit", "CandideUnits", "read_wfm", "read_wfm_units"]
 

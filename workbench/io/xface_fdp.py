@@ -51,10 +51,10 @@ from xml.etree import ElementTree as ET
 from xml.parsers import expat
 from xml.sax.saxutils import escape
 
-from ..atomic import atomic_write
-from ..errors import FeaturePointError, ParseError, WorkbenchError
-from ..model import FaceModel, FeaturePoint, fp_sort_key
-from ..mpeg4 import is_feature_point_id
+from workbench.atomic import atomic_write
+from workbench.errors import FeaturePointError, ParseError, WorkbenchError
+from workbench.model import FaceModel, FeaturePoint, fp_sort_key
+from workbench.mpeg4 import is_feature_point_id
 
 __all__ = [
     "FAPU_NAMES",

@@ -10,7 +10,7 @@ arithmetic: nothing here knows meshes.
 
 from __future__ import annotations
 
-from .constraints import (
+from workbench.mpeg4.constraints import (
     DEFAULT_TOLERANCE,
     Constraint,
     ConstraintReport,
@@ -23,9 +23,9 @@ from .constraints import (
     derive_missing,
     parse_constraint,
 )
-from .fapu import Fapu, fap_unit_size, measure_fapu
-from .library import expression_faps, expression_matrix, viseme_faps, viseme_matrix
-from .tables import (
+from workbench.mpeg4.fapu import Fapu, fap_unit_size, measure_fapu
+from workbench.mpeg4.library import expression_faps, expression_matrix, viseme_faps, viseme_matrix
+from workbench.mpeg4.tables import (
     AU_RADIANS,
     FAPU_DIVISOR,
     FEATURE_POINT_GROUP_SIZES,

@@ -34,8 +34,13 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import FeaturePointError, ParseError, WorkbenchError
-from .tables import FEATURE_POINT_IDS, feature_point, feature_points, is_feature_point_id
+from workbench.errors import FeaturePointError, ParseError, WorkbenchError
+from workbench.mpeg4.tables import (
+    FEATURE_POINT_IDS,
+    feature_point,
+    feature_points,
+    is_feature_point_id,
+)
 
 #: Default tolerance of :func:`check_constraints`, as a fraction of the face size.
 #: Feature points sit on mesh vertices; on the coarse meshes this project handles

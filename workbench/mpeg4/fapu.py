@@ -32,9 +32,9 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import FeaturePointError, WorkbenchError
-from . import tables
-from .tables import AU_RADIANS, FAPU_DIVISOR, Fap, fapu_def
+from workbench.errors import FeaturePointError, WorkbenchError
+from workbench.mpeg4 import tables
+from workbench.mpeg4.tables import AU_RADIANS, FAPU_DIVISOR, Fap, fapu_def
 
 #: Distance FAPUs in the order of the record's fields.
 DISTANCE_FAPUS: tuple[str, ...] = ("ES", "IRISD", "ENS", "MNS", "MW")

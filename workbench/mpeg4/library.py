@@ -5,7 +5,7 @@ The workbench's own shapes live in package data (``data/viseme_faps.csv``,
 ``data/expression_faps.csv``; their header comments say how the numbers were chosen):
 each viseme / expression is a set of low-level FAP values (FAPU, AU for angles) at
 full weight. This module only reads and checks them; blending (``viseme_blend``,
-expression intensities) is arithmetic of :mod:`workbench.motion`.
+expression intensities) is arithmetic of :mod:`workbench.animation.motion`.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ import functools
 
 import numpy as np
 
-from ..errors import ParseError
-from . import tables
+from workbench.errors import ParseError
+from workbench.mpeg4 import tables
 
 #: Length of a value row: index = FAP number 0..68 (0, 1, 2 unused), like ``FapFrame.values``.
 SLOTS = 69

@@ -24,7 +24,7 @@ from dataclasses import asdict, dataclass, field
 from importlib import resources
 from typing import Any
 
-from ..errors import FeaturePointError, ParseError, WorkbenchError
+from workbench.errors import FeaturePointError, ParseError, WorkbenchError
 
 # -- feature-point ids (no file access: FaceModel validates every id through this) ------
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from workbench.meshes import skin_mesh
-from workbench.plugin import Layer, LayerMesh, Param
+from workbench.view.meshes import skin_mesh
+from workbench.view.plugin import Layer, LayerMesh, Param
 
 
 class Curvature:

@@ -1,0 +1,1 @@
+"""Animation: FAP values and frames, ``.fap`` files, FAP → motion, the rig (sparse operator)."""

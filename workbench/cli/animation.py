@@ -1,0 +1,234 @@
+"""``facewb pose|animate|standard|fap-info``: FAP frames on a model, and the standard's tables."""
+
+from __future__ import annotations
+
+import math
+import warnings
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.table import Table
+
+from workbench.cli.core import (
+    FapOpt,
+    JsonOpt,
+    ModelArg,
+    PointsOpt,
+    SizeOpt,
+    Table_,
+    View,
+    ViewOpt,
+    app,
+    fap_values,
+    out,
+    print_json,
+    size_of,
+)
+from workbench.errors import WorkbenchError
+
+
+def _frame_from_options(fap: list[str], viseme: str | None, expression: str | None):
+    """One FapFrame from --fap NAME=VALUE, --viseme A[:B[:BLEND]], --expression E[:INTENSITY]."""
+    from workbench import mpeg4
+    from workbench.animation.fap import ExpressionParam, VisemeParam, frame_from_values
+
+    values: dict[Any, Any] = dict(fap_values(fap))
+    try:
+        if viseme:
+            a, _, rest = viseme.partition(":")
+            b, _, blend = rest.partition(":")
+            values["viseme"] = VisemeParam(
+                mpeg4.viseme(a).number,
+                mpeg4.viseme(b).number if b else 0,
+                int(blend) if blend else 63,
+            )
+        if expression:
+            e, _, level = expression.partition(":")
+            values["expression"] = ExpressionParam(
+                mpeg4.expression(e).number, int(level) if level else 63
+            )
+    except ValueError as exc:
+        raise WorkbenchError(f"--viseme/--expression: {exc}") from None
+    return frame_from_values(values)
+
+
+@app.command()
+def pose(
+    model: ModelArg = None,
+    fap: FapOpt = None,
+    viseme: Annotated[
+        str | None, typer.Option("--viseme", help="Viseme A[:B[:BLEND 0-63]], e.g. aa:ou:31.")
+    ] = None,
+    expression: Annotated[
+        str | None, typer.Option("--expression", help="Expression NAME[:INTENSITY 0-63].")
+    ] = None,
+    output: Annotated[Path, typer.Option("-o", "--output", help="PNG file.")] = Path("pose.png"),
+    points: PointsOpt = None,
+    size: SizeOpt = "800x600",
+    view: ViewOpt = View.front,
+) -> None:
+    """Pose a model with FAP values and render it (e.g. --fap open_jaw=512)."""
+    from workbench.animation.rig import build_rig
+    from workbench.datasets import resolve_model
+    from workbench.view.render import render_model
+
+    wh = size_of(size)
+    m = resolve_model(model, points)
+    frame = _frame_from_options(fap or [], viseme, expression)
+    rig = build_rig(m)
+    mot = rig.motion(frame)
+    render_model(m, output, size=wh, view=view.value, vertices=rig.pose(mot))
+    for n in getattr(mot, "ignored", ()) or ():
+        out.print(
+            f"[yellow]FAP {n} has no effect on {m.name} (its feature point is missing)[/yellow]"
+        )
+    out.print(f"wrote {output}")
+
+
+@app.command()
+def animate(
+    model: Annotated[str, typer.Argument(help="Mesh file or dataset name.")],
+    fap_file: Annotated[Path, typer.Argument(help=".fap file to play.")],
+    output: Annotated[
+        Path, typer.Option("-o", "--output", help="Video (.mp4) or a folder for PNG frames.")
+    ] = Path("out.mp4"),
+    fps: Annotated[
+        float | None, typer.Option("--fps", help="Frame rate (default: the file's).")
+    ] = None,
+    points: PointsOpt = None,
+    size: SizeOpt = "640x480",
+    view: ViewOpt = View.front,
+) -> None:
+    """Play a .fap file on a model into an MP4 video or PNG frames (with a progress bar)."""
+    from workbench.animation.fap import iter_held, iter_timed
+    from workbench.animation.fapfile import open_fap
+    from workbench.animation.rig import build_rig
+    from workbench.datasets import resolve_model
+    from workbench.view.render import animate as run_animate
+
+    wh = size_of(size)
+    if fps is not None and not (math.isfinite(fps) and 0 < fps <= 1000):
+        raise WorkbenchError(f"--fps {fps}: give a frame rate between 0 and 1000 frames/s")
+    m = resolve_model(model, points)
+    rig = build_rig(m)
+    shown = 0
+
+    def counted(frames):
+        nonlocal shown
+        for f in frames:
+            shown += 1
+            yield f
+
+    with open_fap(fap_file) as reader:
+        header = reader.header
+        rate = fps or header.fps
+        if not rate:
+            rate = 25.0
+            warnings.warn(f"{fap_file}: no frame rate in the file; playing at 25 fps "
+                          "(--fps sets another)", stacklevel=1)
+        run_animate(
+            rig,
+            counted(iter_timed(iter_held(reader))),
+            output,
+            fps=rate,
+            size=wh,
+            view=view.value,
+            n_frames=header.n_frames,
+        )
+    out.print(f"wrote {output} ({shown} frames at {rate:g} fps)")
+
+
+@app.command()
+def standard(
+    table: Annotated[Table_, typer.Argument(help="Which table.")], as_json: JsonOpt = False
+) -> None:
+    """The MPEG-4 standard's tables: faps, points, fapu, visemes, expressions."""
+    from workbench import mpeg4
+
+    rows = {
+        "faps": mpeg4.faps,
+        "points": mpeg4.feature_points,
+        "fapu": mpeg4.fapu_defs,
+        "visemes": mpeg4.visemes,
+        "expressions": mpeg4.expressions,
+    }[table.value]()
+    dicts = [r.as_dict() for r in rows]
+    if as_json:
+        print_json(dicts)
+        return
+    columns = {
+        "faps": [
+            "number",
+            "name",
+            "units",
+            "direction",
+            "positive_motion",
+            "group",
+            "fp",
+            "quant_step",
+        ],
+        "points": ["id", "side", "description", "faps"],
+        "fapu": ["name", "definition", "unit_value"],
+        "visemes": ["number", "name", "phonemes", "examples"],
+        "expressions": ["number", "name", "description"],
+    }[table.value]
+    columns = [c for c in columns if dicts and c in dicts[0]] or list(dicts[0])
+    t = Table(*columns, title=f"MPEG-4 {table.value}")
+    for d in dicts:
+        t.add_row(
+            *(
+                "—"
+                if d[c] is None
+                else ", ".join(map(str, d[c]))
+                if isinstance(d[c], list | tuple)
+                else str(d[c])
+                for c in columns
+            )
+        )
+    out.print(t)
+
+
+@app.command("fap-info")
+def fap_info(
+    file: Annotated[Path, typer.Argument(help=".fap file")], as_json: JsonOpt = False
+) -> None:
+    """Header, frame count, masked FAPs and value ranges of a .fap file."""
+    from workbench.animation.fapfile import fap_info as run_info
+
+    d = run_info(file)
+    if as_json:
+        print_json(d)
+        return
+    version = d["version"] or "unknown (no header)"
+    fps = "unknown fps" if d["fps"] is None else f"{d['fps']:g} fps"
+    out.print(
+        f"[bold]{file}[/bold]: version {version}, name {d['name']!r}, {fps}, {d['n_frames']} frames"
+    )
+    out.print(f"masked FAPs: {_ranges(d['masked'])}")
+    if d.get("ranges"):
+        from workbench import mpeg4
+
+        t = Table("FAP", "name", "min", "max", title="value ranges (FAPU)")
+        for num, (lo, hi) in d["ranges"].items():
+            t.add_row(str(num), mpeg4.fap(int(num)).name, f"{lo:g}", f"{hi:g}")
+        out.print(t)
+    for w in d.get("warnings", []):
+        out.print(f"[yellow]warning: {w}[/yellow]")
+
+
+def _ranges(nums: list[int]) -> str:
+    """[3, 4, 5, 9] -> '3-5, 9'."""
+    if not nums:
+        return "none"
+    parts, start, prev = [], nums[0], nums[0]
+    for n in [*nums[1:], None]:
+        if n is not None and n == prev + 1:
+            prev = n
+            continue
+        parts.append(str(start) if start == prev else f"{start}-{prev}")
+        if n is not None:
+            start = prev = n
+    return ", ".join(parts)
+
+

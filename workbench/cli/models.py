@@ -1,0 +1,295 @@
+"""``facewb datasets|info|clean|render|calibrate``: models, their facts, clean-up, calibration."""
+
+from __future__ import annotations
+
+import json
+from enum import Enum
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.table import Table
+
+from workbench.cli.core import (
+    JsonOpt,
+    ModelArg,
+    PointsOpt,
+    SizeOpt,
+    View,
+    ViewOpt,
+    app,
+    fmt,
+    out,
+    print_json,
+    size_of,
+)
+from workbench.errors import WorkbenchError
+
+
+@app.command()
+def datasets(as_json: JsonOpt = False) -> None:
+    """List the embedded face models."""
+    from workbench.datasets import DEFAULT_MODEL, list_datasets
+
+    items = list_datasets()
+    if as_json:
+        print_json(
+            [{"name": d.name, "path": str(d.path), "description": d.description} for d in items]
+        )
+        return
+    t = Table("name", "description", title="embedded datasets")
+    for d in items:
+        t.add_row(d.name + (" (default)" if d.name == DEFAULT_MODEL else ""), d.description)
+    out.print(t)
+
+
+@app.command()
+def info(model: ModelArg = None, points: PointsOpt = None, as_json: JsonOpt = False) -> None:
+    """Parts, counts, topology, feature points, FAPU and violated constraints of a model."""
+    from workbench.datasets import resolve_model
+    from workbench.view.summary import summarize
+
+    s = summarize(resolve_model(model, points))
+    if as_json:
+        print_json(s)
+        return
+    out.print(
+        f"[bold]{s['name']}[/bold]  units: {s['units']}  size: {s['size']:.4g}  "
+        f"source: {s['provenance']['source']} ({s['provenance']['format']})"
+    )
+    t = Table(
+        "part",
+        "role",
+        "vertices",
+        "faces",
+        "boundary loops",
+        "non-manifold e/v",
+        "components",
+        "genus",
+        title="parts",
+    )
+    for p in s["parts"]:
+        topo = p["topology"]
+        t.add_row(
+            p["name"],
+            p["role"],
+            str(p["n_vertices"]),
+            str(p["n_faces"]),
+            str(topo["n_boundary_loops"]),
+            f"{topo['n_non_manifold_edges']}/{topo['n_non_manifold_vertices']}",
+            str(topo["n_components"]),
+            str(topo["genus"]),
+        )
+    out.print(t)
+    fp = s["feature_points"]
+    t = Table("group", "defined", "missing", title=f"feature points: {len(fp['defined'])} of 84")
+    for g, slot in fp["by_group"].items():
+        t.add_row(g, str(len(slot["defined"])), " ".join(slot["missing"]) or "—")
+    out.print(t)
+    t = Table("FAPU", "base distance", "unit (/1024)", title=f"FAPU ({s['units']})")
+    for name, v in s["fapu"].items():
+        t.add_row(name, fmt(v), fmt(s["fapu_units"].get(name.removesuffix("0"))))
+    out.print(t)
+    for problem in s["fapu_problems"]:
+        out.print(f"[yellow]FAPU {problem}[/yellow]")
+    for note in s["fapu_notes"]:
+        out.print(f"FAPU note: {note}")
+    if s["constraints"]:
+        t = Table(
+            "point", "constraint", "axis", "residual", "relative", title="violated constraints"
+        )
+        for v in s["constraints"]:
+            t.add_row(
+                v["point"], v["constraint"], v["axis"], fmt(v["residual"]), f"{v['relative']:.2%}"
+            )
+        out.print(t)
+    else:
+        out.print(f"constraints: none violated ({len(s['constraints_unchecked'])} not checkable)")
+
+
+@app.command()
+def clean(
+    model: Annotated[str, typer.Argument(help="Mesh file or dataset name.")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="Cleaned model (.wrl/.obj).")],
+    points: PointsOpt = None,
+    report: Annotated[Path | None, typer.Option("--report", help="Write the JSON report.")] = None,
+    close_holes: Annotated[
+        int, typer.Option("--close-holes", help="Close holes up to this many edges (0 = off).")
+    ] = 0,
+) -> None:
+    """Clean an imported model (pymeshlab) and write it with its feature points."""
+    from workbench.datasets import resolve_model
+    from workbench.io import save_model
+    from workbench.prepare.cleanup import clean as run_clean
+
+    m = resolve_model(model, points)
+    cleaned, rep = run_clean(m, close_holes=close_holes > 0, max_hole_edges=max(close_holes, 3))
+    written = save_model(cleaned, output)
+    if report is not None:
+        rep.to_json(report)
+        written.append(report)
+    d = rep.as_dict()
+    t = Table(
+        "part",
+        "step",
+        "vertices removed",
+        "faces removed",
+        "added v/f",
+        "holes closed",
+        title=f"clean-up of {m.name}" + ("" if d["changed"] else ": nothing to fix"),
+    )
+    for p in d["parts"]:
+        for st in p["steps"]:
+            if (
+                st["vertices_removed"]
+                or st["faces_removed"]
+                or st["vertices_added"]
+                or st["faces_added"]
+                or st["holes_closed"]
+            ):
+                t.add_row(
+                    p["part"],
+                    st["step"],
+                    str(st["vertices_removed"]),
+                    str(st["faces_removed"]),
+                    f"{st['vertices_added']}/{st['faces_added']}",
+                    str(st["holes_closed"]),
+                )
+    out.print(t)
+    for r in d["rebound"]:
+        out.print(f"[yellow]feature point re-bound: {r}[/yellow]")
+    for p in written:
+        out.print(f"wrote {p}")
+
+
+@app.command()
+def render(
+    model: ModelArg = None,
+    output: Annotated[Path, typer.Option("-o", "--output", help="PNG file.")] = Path("face.png"),
+    points: PointsOpt = None,
+    size: SizeOpt = "800x600",
+    view: ViewOpt = View.front,
+    labels: Annotated[bool, typer.Option("--labels", help="Label the feature points.")] = False,
+) -> None:
+    """Render a model offscreen to a PNG (deterministic camera, lights, colours)."""
+    from workbench.datasets import resolve_model
+    from workbench.view.render import render_model
+
+    wh = size_of(size)
+    m = resolve_model(model, points)
+    render_model(m, output, size=wh, view=view.value, labels=labels)
+    out.print(f"wrote {output}")
+
+
+class Method(str, Enum):
+    sibson = "sibson"
+    rbf_thin_plate = "rbf-thin-plate"
+    rbf_gaussian = "rbf-gaussian"
+
+
+@app.command()
+def calibrate(
+    model: Annotated[str, typer.Argument(help="The generic model (file or dataset name).")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="Calibrated model (.wrl/.obj).")],
+    targets: Annotated[
+        str | None,
+        typer.Option("--targets", help="Target points: .fp.json, Xface .fdp, or a model."),
+    ] = None,
+    front: Annotated[Path | None, typer.Option("--front", help="Front photo points JSON.")] = None,
+    side: Annotated[Path | None, typer.Option("--side", help="Side photo points JSON.")] = None,
+    points: PointsOpt = None,
+    method: Annotated[Method, typer.Option("--method")] = Method.sibson,
+    report: Annotated[Path | None, typer.Option("--report", help="Write the JSON report.")] = None,
+    keep_targets: Annotated[
+        bool,
+        typer.Option(
+            "--keep-targets",
+            help="Honour every target as given: no separation of coincident targets, no "
+            "dropping of targets out of the standard's vertical order.",
+        ),
+    ] = False,
+    no_untangle: Annotated[
+        bool,
+        typer.Option("--no-untangle", help="Leave flipped triangles as the interpolant made them."),
+    ] = False,
+) -> None:
+    """Deform a generic model so its feature points land on targets (Sibson DFFD or RBF)."""
+    from workbench.atomic import atomic_write
+    from workbench.datasets import resolve_model
+    from workbench.io import save_model
+    from workbench.prepare import calibrate as cal
+
+    m = resolve_model(model, points)
+    extra: dict[str, Any] = {}
+    if targets is not None and (front or side):
+        raise WorkbenchError("give either --targets or --front/--side, not both")
+    surface = None
+    units = None
+    if targets is not None:
+        tgt, desc, target_model = cal.load_targets(targets)
+        if target_model is not None:
+            surface = (target_model.skin.vertices, target_model.skin.faces)
+            units = target_model.units
+    elif front is not None and side is not None:
+        from workbench.prepare.photos import read_photo_points, targets_from_photos
+
+        tgt, prep = targets_from_photos(read_photo_points(front), read_photo_points(side), m)
+        desc = f"photos {front.name} + {side.name}"
+        extra["photos"] = prep.as_dict()
+        units = m.units  # the photos' cameras measure in the prior model's units
+    else:
+        raise WorkbenchError("calibrate needs --targets FILE|MODEL, or both --front and --side")
+    out_model, rep = cal.calibrate(
+        m, tgt, method=method.value, target_surface=surface,
+        target_policy="keep" if keep_targets else "repair", untangle=not no_untangle,
+        name=output.name.split(".")[0], units=units,
+    )
+    written = save_model(out_model, output)
+    d = {"model": m.name, "targets": desc, **rep.as_dict(), **extra}
+    if report is not None:
+        with atomic_write(report) as fh:
+            json.dump(d, fh, indent=2)
+        written.append(report)
+    out.print(
+        f"calibrated {m.name} to {desc} ({method.value}): {len(rep.residuals)} skin points, "
+        f"max residual {rep.extra['max_relative_residual_honoured']:.2e} of the face size "
+        f"(on the targets used as given), "
+        f"{rep.flipped_faces} flipped, {rep.degenerate_faces} new degenerate and "
+        f"{rep.extra['self_intersections']} newly self-intersecting triangles"
+    )
+    if "surface_distance" in rep.extra:
+        sd = rep.extra["surface_distance"]
+        back = rep.extra["surface_distance_from_target"]
+        out.print(
+            f"surface distance to the target skin: mean {sd['mean']:.4g}, "
+            f"max {sd['max']:.4g}; from it: mean {back['mean']:.4g}, max {back['max']:.4g} "
+            "model units"
+        )
+    for k, v in rep.extra.get("merged_sites", {}).items():
+        if v <= 1e-9 * rep.face_size:
+            continue
+        out.print(
+            f"[yellow]coincident points {k} merged; their targets differ by up to {v:.4g}[/yellow]"
+        )
+    fixes = rep.extra["target_repairs"]
+    for k, v in fixes["separated"].items():
+        out.print(f"[yellow]targets of {k} coincide; moved apart by the model's offset "
+                  f"{v:.4g}[/yellow]")
+    for k, why in fixes["dropped"].items():
+        out.print(f"[yellow]target of {k} dropped: {why}[/yellow]")
+    if not fixes["dropped"]:
+        for inv in rep.extra["order_inversions"]:
+            out.print(f"[yellow]targets out of the standard's order: {inv}[/yellow]")
+    if rep.extra["untangle"] and rep.extra["untangle"]["moved"]:
+        u = rep.extra["untangle"]
+        out.print(f"untangled {u['flipped_before']} flipped triangles ({u['moved']} vertices "
+                  f"moved, at most {u['max_change']:.3g}; {u['flipped_after']} left)")
+    if rep.flipped_faces:
+        near = ", ".join(f"{k} ({v})" for k, v in rep.extra["flipped_near"].items())
+        out.print(
+            f"[yellow]flipped triangles near: {near}; check the order of those targets[/yellow]"
+        )
+    for p in written:
+        out.print(f"wrote {p}")
+
+

@@ -1,0 +1,406 @@
+"""Regions of a mesh around a vertex: edge depth, natural neighbours, geodesic distance.
+
+A feature point moves only the vertices of its *influence region*. Two
+model-independent ingredients define it:
+
+- the **edge-depth region** (Noh et al.): the vertices reached from the feature
+  point's vertex by a breadth-first walk over mesh edges within a given number of
+  hops. It follows the mesh's *topology*, not Euclidean distance: across the
+  slit of a mouth or an eye the walk has to go round the corner, so the upper
+  lip is far from the lower lip although the two touch;
+- the **natural-neighbour region** from the Delaunay structure of the sites
+  (feature points plus an enclosing cage): the vertices whose Sibson coordinate
+  of the feature point is positive (:mod:`workbench.geometry.sibson`).
+
+The influence region is their intersection (:func:`influence_region`); the rig
+(:mod:`workbench.animation.rig`) adds its border rule and weights on top.
+
+Pure functions over ``(V, F)`` arrays (``V`` (n, 3) float64 in model units, ``F``
+(m, 3) int triangles) and scipy sparse matrices; hop counts come from
+``scipy.sparse.csgraph.dijkstra(unweighted=True)``, geodesic distances from
+libigl. Hop counts are returned as float64 (exact small integers) with
+``numpy.inf`` for vertices farther than the depth limit or unreachable.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import dijkstra
+
+from workbench.errors import ModelError, WorkbenchError
+
+__all__ = [
+    "edge_depth",
+    "edge_depth_region",
+    "edge_distance",
+    "edge_depth_to_nearest",
+    "geodesic_distance",
+    "influence_region",
+    "length_adjacency",
+    "mean_edge_length",
+    "natural_neighbour_region",
+    "vertex_adjacency",
+    "vertex_edge_length",
+]
+
+
+def _faces(F: np.ndarray, n: int) -> np.ndarray:
+    F = np.asarray(F)
+    if F.size == 0:
+        return np.zeros((0, 3), dtype=np.int64)
+    if F.ndim != 2 or F.shape[1] != 3 or not np.issubdtype(F.dtype, np.integer):
+        raise ModelError(f"faces must be an (m, 3) integer triangle array, got {F.dtype} {F.shape}")
+    F = F.astype(np.int64, copy=False)
+    if F.min() < 0 or F.max() >= n:
+        k = int(np.flatnonzero((F < 0).any(axis=1) | (F >= n).any(axis=1))[0])
+        raise ModelError(f"face {k} refers to vertex {F[k].tolist()} but there are {n} vertices")
+    return F
+
+
+def _edges(F: np.ndarray) -> np.ndarray:
+    """(e, 2) unique undirected edges ``i < j`` (self-edges of degenerate faces dropped)."""
+    e = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+    e.sort(axis=1)
+    e = e[e[:, 0] != e[:, 1]]
+    return np.unique(e, axis=0) if len(e) else np.zeros((0, 2), dtype=np.int64)
+
+
+def vertex_adjacency(F: np.ndarray, n: int) -> sp.csr_matrix:
+    """Vertex adjacency matrix of a triangle mesh.
+
+    Parameters
+    ----------
+    F
+        (m, 3) int triangle indices.
+    n
+        Number of vertices (isolated vertices get empty rows).
+
+    Returns
+    -------
+    scipy.sparse.csr_matrix
+        (n, n) float64, symmetric, 1.0 where two vertices share an edge, no
+        diagonal, sorted indices.
+
+    Raises
+    ------
+    ModelError
+        Malformed faces or an index outside ``0..n-1``.
+    """
+    F = _faces(F, n)
+    e = _edges(F)
+    rows = np.concatenate([e[:, 0], e[:, 1]])
+    cols = np.concatenate([e[:, 1], e[:, 0]])
+    A = sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n))
+    A.sort_indices()
+    return A
+
+
+def _adjacency(F: np.ndarray | None, n: int, adjacency: sp.spmatrix | None) -> sp.csr_matrix:
+    if adjacency is not None:
+        A = sp.csr_matrix(adjacency)
+        if A.shape != (n, n):
+            raise WorkbenchError(f"adjacency must be ({n}, {n}), got {A.shape}")
+        return A
+    if F is None:
+        raise WorkbenchError("give faces F or a precomputed adjacency")
+    return vertex_adjacency(F, n)
+
+
+def _seeds(seeds: int | Sequence[int] | np.ndarray, n: int) -> np.ndarray:
+    s = np.atleast_1d(np.asarray(seeds))
+    if s.ndim != 1 or (s.size and not np.issubdtype(s.dtype, np.integer)):
+        raise WorkbenchError(f"seeds must be vertex indices, got {seeds!r}")
+    s = s.astype(np.int64)
+    if s.size and (s.min() < 0 or s.max() >= n):
+        bad = int(s[(s < 0) | (s >= n)][0])
+        raise WorkbenchError(f"seed vertex {bad} is outside 0..{n - 1}")
+    return s
+
+
+def edge_depth(
+    F: np.ndarray | None,
+    n: int,
+    seeds: int | Sequence[int] | np.ndarray,
+    max_depth: float = np.inf,
+    *,
+    adjacency: sp.spmatrix | None = None,
+) -> np.ndarray:
+    """Edge depth (hop count) from each seed vertex to every vertex.
+
+    Parameters
+    ----------
+    F
+        (m, 3) int triangles (ignored when ``adjacency`` is given; may be ``None``).
+    n
+        Number of vertices.
+    seeds
+        One vertex index or a sequence of them.
+    max_depth
+        Hops beyond which the walk stops (``numpy.inf``: no limit).
+    adjacency
+        Precomputed :func:`vertex_adjacency` to reuse across calls.
+
+    Returns
+    -------
+    numpy.ndarray
+        (len(seeds), n) float64 hop counts (0 at the seed); ``numpy.inf`` for
+        vertices farther than ``max_depth`` or not connected to the seed. For a
+        single int seed the shape is still (1, n).
+    """
+    A = _adjacency(F, n, adjacency)
+    s = _seeds(seeds, n)
+    if s.size == 0:
+        return np.zeros((0, n))
+    D = dijkstra(A, directed=False, unweighted=True, indices=s, limit=float(max_depth))
+    return np.atleast_2d(D)
+
+
+def edge_depth_to_nearest(
+    F: np.ndarray | None,
+    n: int,
+    seeds: Sequence[int] | np.ndarray,
+    max_depth: float = np.inf,
+    *,
+    adjacency: sp.spmatrix | None = None,
+) -> np.ndarray:
+    """Hop count from every vertex to the nearest of several seeds.
+
+    Parameters
+    ----------
+    F, n, max_depth, adjacency
+        As for :func:`edge_depth`.
+    seeds
+        Vertex indices (at least one).
+
+    Returns
+    -------
+    numpy.ndarray
+        (n,) float64: ``min`` over the seeds of :func:`edge_depth`, ``numpy.inf``
+        where no seed is within ``max_depth``.
+    """
+    A = _adjacency(F, n, adjacency)
+    s = _seeds(seeds, n)
+    if s.size == 0:
+        raise WorkbenchError("edge_depth_to_nearest needs at least one seed")
+    return dijkstra(A, directed=False, unweighted=True, indices=s, limit=float(max_depth),
+                    min_only=True)
+
+
+def length_adjacency(V: np.ndarray, F: np.ndarray) -> sp.csr_matrix:
+    """Vertex adjacency weighted by edge length (model units).
+
+    Returns
+    -------
+    scipy.sparse.csr_matrix
+        (n, n) float64, symmetric, the length of each edge, no diagonal.
+    """
+    V = np.asarray(V, dtype=np.float64)
+    e = _edges(_faces(F, len(V)))
+    length = np.linalg.norm(V[e[:, 0]] - V[e[:, 1]], axis=1)
+    # Coincident vertices joined by an edge would be a zero weight, which csgraph
+    # reads as "no edge": keep them joined at a negligible length.
+    length = np.maximum(length, 1e-12 * max(float(length.max(initial=0.0)), 1.0))
+    n = len(V)
+    A = sp.csr_matrix((np.concatenate([length, length]),
+                       (np.concatenate([e[:, 0], e[:, 1]]), np.concatenate([e[:, 1], e[:, 0]]))),
+                      shape=(n, n))
+    A.sort_indices()
+    return A
+
+
+def edge_distance(
+    V: np.ndarray,
+    F: np.ndarray | None,
+    seeds: int | Sequence[int] | np.ndarray,
+    max_distance: float = np.inf,
+    *,
+    adjacency: sp.spmatrix | None = None,
+) -> np.ndarray:
+    """Shortest path length along mesh edges from each seed (model units).
+
+    The weighted counterpart of :func:`edge_depth`: the same walk over the
+    mesh's topology, but each edge counts its length instead of one hop, so the
+    result does not depend on how finely or how evenly the mesh is sampled (it
+    over-estimates the geodesic distance by the zig-zag of the edge paths, a
+    few percent to ~15 % depending on the triangulation, not on its resolution).
+
+    Parameters
+    ----------
+    V
+        (n, 3) vertices, model units.
+    F
+        (m, 3) triangles (ignored when ``adjacency`` is given).
+    seeds
+        Vertex index or indices.
+    max_distance
+        Model units beyond which the search stops.
+    adjacency
+        Precomputed :func:`length_adjacency`.
+
+    Returns
+    -------
+    numpy.ndarray
+        (len(seeds), n) float64 path lengths, ``numpy.inf`` beyond
+        ``max_distance`` or where unreachable.
+    """
+    n = len(V)
+    A = _adjacency(None, n, adjacency) if adjacency is not None else length_adjacency(V, F)
+    s = _seeds(seeds, n)
+    if s.size == 0:
+        return np.zeros((0, n))
+    return np.atleast_2d(dijkstra(A, directed=False, indices=s, limit=float(max_distance)))
+
+
+def edge_depth_region(
+    F: np.ndarray | None,
+    n: int,
+    seed: int,
+    max_depth: float,
+    *,
+    adjacency: sp.spmatrix | None = None,
+) -> np.ndarray:
+    """The vertices within ``max_depth`` hops of ``seed`` (Noh et al.'s edge-depth region).
+
+    Returns
+    -------
+    numpy.ndarray
+        (n,) bool mask, the seed included.
+    """
+    return np.isfinite(edge_depth(F, n, int(seed), max_depth, adjacency=adjacency)[0])
+
+
+def natural_neighbour_region(W: sp.spmatrix, j: int) -> np.ndarray:
+    """The queries that have site ``j`` as a natural neighbour.
+
+    Parameters
+    ----------
+    W
+        (N, M) Sibson coordinates of N queries (mesh vertices) with respect to M
+        sites, e.g. :func:`workbench.geometry.sibson.sibson_coordinates`.
+    j
+        Site (column) index.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N,) bool mask: ``W[:, j] > 0``.
+    """
+    W = sp.csc_matrix(W)
+    if not 0 <= j < W.shape[1]:
+        raise WorkbenchError(f"site {j} is outside 0..{W.shape[1] - 1}")
+    col = W[:, j]
+    out = np.zeros(W.shape[0], dtype=bool)
+    out[col.indices[col.data > 0]] = True
+    return out
+
+
+def influence_region(
+    F: np.ndarray | None,
+    n: int,
+    seed: int,
+    max_depth: float,
+    W: sp.spmatrix,
+    j: int,
+    *,
+    adjacency: sp.spmatrix | None = None,
+) -> np.ndarray:
+    """Edge-depth region of a vertex intersected with the natural-neighbour region of a site.
+
+    Parameters
+    ----------
+    F, n, adjacency
+        The mesh (as for :func:`edge_depth`).
+    seed
+        Vertex the feature point is bound to.
+    max_depth
+        Edge depth in hops.
+    W, j
+        Sibson coordinates of the mesh vertices (n rows) and the feature point's
+        site column.
+
+    Returns
+    -------
+    numpy.ndarray
+        (n,) bool mask.
+    """
+    if W.shape[0] != n:
+        raise WorkbenchError(f"W has {W.shape[0]} rows but the mesh has {n} vertices")
+    return edge_depth_region(F, n, seed, max_depth, adjacency=adjacency) & natural_neighbour_region(
+        W, j
+    )
+
+
+def vertex_edge_length(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """Mean length of the edges incident to each vertex, model units.
+
+    Returns
+    -------
+    numpy.ndarray
+        (n,) float64; 0 for isolated vertices.
+    """
+    V = np.asarray(V, dtype=np.float64)
+    e = _edges(_faces(F, len(V)))
+    length = np.linalg.norm(V[e[:, 0]] - V[e[:, 1]], axis=1)
+    total = np.bincount(e.ravel(), np.repeat(length, 2), minlength=len(V))
+    count = np.bincount(e.ravel(), minlength=len(V))
+    return np.divide(total, count, out=np.zeros(len(V)), where=count > 0)
+
+
+def mean_edge_length(V: np.ndarray, F: np.ndarray) -> float:
+    """Mean length of the unique edges of a mesh, model units."""
+    V = np.asarray(V, dtype=np.float64)
+    e = _edges(_faces(F, len(V)))
+    if len(e) == 0:
+        raise ModelError("the mesh has no edges")
+    return float(np.linalg.norm(V[e[:, 0]] - V[e[:, 1]], axis=1).mean())
+
+
+def geodesic_distance(
+    V: np.ndarray, F: np.ndarray, source: int | Sequence[int], method: str = "heat"
+) -> np.ndarray:
+    """Geodesic distance over the surface from source vertices (libigl).
+
+    Parameters
+    ----------
+    V
+        (n, 3) vertices, model units.
+    F
+        (m, 3) triangles.
+    source
+        Vertex index or indices; the distance is to the nearest of them.
+    method
+        ``"heat"``: the heat method (Crane et al. 2013; ``igl.heat_geodesics_*``),
+        fast, approximate (about 1% on a smooth well-meshed surface, worse near
+        the source); ``"exact"``: the exact polyhedral distance (MMP,
+        ``igl.exact_geodesic``), about a second per source on 10k vertices.
+
+    Returns
+    -------
+    numpy.ndarray
+        (n,) float64 distances in model units (0 at the sources).
+    """
+    V = np.ascontiguousarray(V, dtype=np.float64)
+    F = _faces(F, len(V))
+    # libigl's solvers break on zero-area triangles (all-NaN heat, runaway exact):
+    # they carry no surface, so dropping them changes no distance.
+    area2 = np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)
+    F = np.ascontiguousarray(F[area2 > 1e-12 * max(float(np.ptp(V, axis=0).max()), 1e-300) ** 2])
+    s = _seeds(source, len(V))
+    if s.size == 0:
+        raise WorkbenchError("geodesic_distance needs at least one source vertex")
+    import igl
+
+    if method == "heat":
+        data = igl.HeatGeodesicsData()
+        igl.heat_geodesics_precompute(V, F, data)
+        d = np.asarray(igl.heat_geodesics_solve(data, s), dtype=np.float64)
+        # The heat method fixes the distance up to a constant; the solve shifts it
+        # so that the sources are at 0, rounding may leave tiny negatives.
+        return np.maximum(d, 0.0)
+    if method == "exact":
+        targets = np.arange(len(V), dtype=np.int64)
+        return np.asarray(igl.exact_geodesic(V, F, VS=s, VT=targets), dtype=np.float64)
+    raise WorkbenchError(f"unknown geodesic method {method!r} (heat or exact)")

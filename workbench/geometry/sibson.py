@@ -1,0 +1,515 @@
+"""Exact 3D Sibson (natural-neighbour) coordinates.
+
+The Sibson coordinate of site ``p_i`` at a point ``x`` is the share of the Voronoi
+cell that ``x`` would own, were it inserted, taken from the old cell of ``p_i``::
+
+    lambda_i(x) = vol(V_i ∩ V_x^new) / vol(V_x^new)
+
+They are non-negative, sum to one, reproduce linear functions
+(``sum_i lambda_i p_i = x``), equal the Kronecker delta on the sites and are
+non-zero only for the natural neighbours of ``x``. Dirichlet free-form deformation
+(Moccozet & Magnenat-Thalmann 1997) moves every mesh vertex by the
+Sibson-weighted displacement of the control points, so the rig evaluates them once
+per vertex: :func:`sibson_coordinates` returns them as a sparse matrix.
+
+How it is computed (details, proofs and measured accuracy in ``docs/sibson.md``):
+the Delaunay tetrahedralisation of the sites (Qhull through
+:class:`scipy.spatial.Delaunay`) is decomposed into *circumcentric dual volumes*:
+for a tetrahedron ``T`` and one of its vertices ``i``, ``tau_i(T)`` is the signed
+volume of the part of the Voronoi cell of ``i`` that lies between ``p_i`` and the
+circumcentre of ``T``. Summed over the tetrahedra around ``i`` they give the
+Voronoi cell of ``i``. Inserting ``x`` replaces the Bowyer-Watson conflict region
+(the tetrahedra whose circumsphere holds ``x``) by the star of ``x``, so the volume
+site ``i`` loses is the sum of ``tau_i`` over the old conflict tetrahedra minus the
+sum over the new ones; only the new ones depend on ``x``.
+
+All lengths are in the units of the sites (model units); the coordinates are
+dimensionless.
+"""
+
+from __future__ import annotations
+
+import weakref
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.spatial import ConvexHull, Delaunay, HalfspaceIntersection, QhullError, cKDTree
+
+from workbench.errors import WorkbenchError
+from workbench.geometry import _sibson_kernel as _k
+
+#: A tetrahedron (old or new) whose volume relative to its size is below this is
+#: treated as flat: it only arises from co-spherical / co-circular ties, where any
+#: centre on the tie's axis gives the same Voronoi diagram, so its dual volumes are 0.
+FLAT_TOLERANCE = 1e-8
+#: A query whose power with respect to a circumsphere is above -TIE_TOLERANCE R^2
+#: is outside it. Exact co-spherical ties then go the same way for all tetrahedra
+#: on that sphere (their R^2 agree to rounding), which keeps the cavity star-shaped.
+TIE_TOLERANCE = 1e-12
+#: A query closer than this (times the sites' bounding-box diagonal) to a site gets
+#: that site's unit row (Lagrange property); the coordinates of the other sites are
+#: O(distance / spacing) there, so snapping changes nothing measurable.
+SNAP_TOLERANCE = 1e-12
+#: Two sites closer than this (times the bounding-box diagonal) are duplicates.
+DUPLICATE_TOLERANCE = 1e-9
+#: Computed coordinates in [-NEGATIVE_TOLERANCE, 0) are rounding noise and set to 0;
+#: anything more negative is reported as a numerical failure.
+NEGATIVE_TOLERANCE = 1e-9
+
+_CHUNK = 256  # queries per parallel work item
+_ROOM = 40  # average output slots per row of a chunk before the overflow pass
+_WALK_STEPS: int | None = None  # walk length before falling back to Qhull (None: 2T + 16)
+
+
+def _as_points(a: np.ndarray, what: str) -> np.ndarray:
+    try:
+        p = np.asarray(a, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise WorkbenchError(f"{what}: expected an (n, 3) array of numbers ({exc})") from None
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise WorkbenchError(f"{what}: expected an (n, 3) array, got shape {p.shape}")
+    bad = ~np.isfinite(p).all(axis=1)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise WorkbenchError(f"{what}: {int(bad.sum())} rows are not finite (first: row {i})")
+    return p
+
+
+def triangulate(sites: np.ndarray) -> Delaunay:
+    """Delaunay tetrahedralisation of the sites, checked for use as Sibson sites.
+
+    Parameters
+    ----------
+    sites
+        (M, 3) float64 site positions in model units, M >= 4, not all coplanar.
+
+    Returns
+    -------
+    scipy.spatial.Delaunay
+        Triangulation with Qhull's default options (``Qbb Qc Qz Q12 Qt``): exact
+        co-spherical ties are triangulated, possibly with flat tetrahedra, which
+        :func:`sibson_coordinates` handles. Pass it back as ``tri=`` to reuse it.
+
+    Raises
+    ------
+    WorkbenchError
+        Fewer than 4 sites, non-finite values, all sites coplanar, or two sites
+        closer than ``DUPLICATE_TOLERANCE`` times the bounding-box diagonal
+        (the error names both indices).
+    """
+    p = _as_points(sites, "sites")
+    if len(p) < 4:
+        raise WorkbenchError(f"sites: need at least 4 points in 3D, got {len(p)}")
+    diag = float(np.linalg.norm(p.max(axis=0) - p.min(axis=0)))
+    pairs = cKDTree(p).query_pairs(DUPLICATE_TOLERANCE * diag, output_type="ndarray")
+    if len(pairs):
+        i, j = sorted(int(v) for v in pairs[0])
+        raise WorkbenchError(
+            f"sites: sites {i} and {j} coincide (distance "
+            f"{np.linalg.norm(p[i] - p[j]):.3g}); {len(pairs)} such pairs"
+        )
+    try:
+        tri = Delaunay(p)
+    except QhullError as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else "Qhull error"
+        raise WorkbenchError(f"sites: no 3D Delaunay triangulation (coplanar?): {first}") from None
+    if len(tri.coplanar):
+        i, _, j = (int(v) for v in tri.coplanar[0])
+        raise WorkbenchError(
+            f"sites: site {i} was merged into site {j} by Qhull (nearly coincident); "
+            f"{len(tri.coplanar)} sites dropped"
+        )
+    return tri
+
+
+@dataclass(frozen=True)
+class _Tables:
+    """Per-triangulation arrays of the kernel, in the normalised frame."""
+
+    centre: np.ndarray
+    scale: float  # normalised = (model - centre) * scale
+    pts: np.ndarray  # (M, 3)
+    verts: np.ndarray  # (T, 4) int64
+    neigh: np.ndarray  # (T, 4) int64, -1 on the hull
+    cc: np.ndarray  # (T, 3) circumcentres
+    r2: np.ndarray  # (T,) squared circumradii, times (1 - TIE_TOLERANCE)
+    flat: np.ndarray  # (T,) bool
+    fsgn: np.ndarray  # (T, 4) expected sign of orient(x, face j), 0 = unknown
+    tau: np.ndarray  # (T, 4) circumcentric dual volume of each vertex
+    fc: np.ndarray  # (T, 4, 3) circumcentre of the face opposite vertex j
+    fn: np.ndarray  # (T, 4, 3) unit normal (P1 - P0) x (P2 - P0) of that face
+    fa: np.ndarray  # (T, 4, 3) dual (Voronoi) area of each face vertex
+
+
+_TABLES: weakref.WeakKeyDictionary[Delaunay, _Tables] = weakref.WeakKeyDictionary()
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.stack(
+        [
+            a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+            a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+            a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0],
+        ],
+        axis=-1,
+    )
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.einsum("...k,...k->...", a, b)
+
+
+def _build_tables(tri: Delaunay) -> _Tables:
+    p = np.asarray(tri.points, dtype=np.float64)
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    centre = 0.5 * (lo + hi)
+    scale = 1.0 / float(np.linalg.norm(hi - lo))
+    pts = np.ascontiguousarray((p - centre) * scale)
+    verts = np.ascontiguousarray(tri.simplices, dtype=np.int64)
+    neigh = np.ascontiguousarray(tri.neighbors, dtype=np.int64)
+    V = pts[verts]  # (T, 4, 3)
+    a, b, c = V[:, 1] - V[:, 0], V[:, 2] - V[:, 0], V[:, 3] - V[:, 0]
+    bxc, cxa, axb = _cross(b, c), _cross(c, a), _cross(a, b)
+    det = _dot(a, bxc)  # 6 x signed volume
+    edges = np.stack([a, b, c, V[:, 2] - V[:, 1], V[:, 3] - V[:, 1], V[:, 3] - V[:, 2]], 1)
+    lmax = np.sqrt(_dot(edges, edges).max(axis=1))
+    flat = np.abs(det) <= FLAT_TOLERANCE * lmax**3
+    safe = np.where(flat, 1.0, det)
+    off = (_dot(a, a)[:, None] * bxc + _dot(b, b)[:, None] * cxa + _dot(c, c)[:, None] * axb) / (
+        2.0 * safe[:, None]
+    )
+    off[flat] = 0.0
+    cc = V[:, 0] + off
+    r2 = _dot(off, off) * (1.0 - TIE_TOLERANCE)
+    nt = len(verts)
+    fc = np.empty((nt, 4, 3))
+    fn = np.empty((nt, 4, 3))
+    fa = np.empty((nt, 4, 3))
+    fsgn = np.zeros((nt, 4))
+    tau = np.zeros((nt, 4))
+    inside = pts.mean(axis=0)  # strictly inside the (convex) hull
+    for j, others in enumerate(_k._FACE):
+        P0, P1, P2 = V[:, others[0]], V[:, others[1]], V[:, others[2]]
+        e1, e2, e3 = P1 - P0, P2 - P0, P2 - P1
+        nrm = _cross(e1, e2)
+        twice_area = np.sqrt(_dot(nrm, nrm))
+        l1, l2, l3 = _dot(e1, e1), _dot(e2, e2), _dot(e3, e3)
+        fc[:, j] = P0 + _cross(l1[:, None] * e2 - l2[:, None] * e1, nrm) / (
+            2.0 * twice_area[:, None] ** 2
+        )
+        fn[:, j] = nrm / twice_area[:, None]
+        # Signed Voronoi areas of the triangle's vertices: (|PQ|^2 cot R + |PR|^2 cot Q)/8.
+        cot0 = _dot(e1, e2) / twice_area
+        cot1 = _dot(-e1, e3) / twice_area
+        cot2 = _dot(e2, e3) / twice_area
+        fa[:, j, 0] = (l1 * cot2 + l2 * cot1) / 8.0
+        fa[:, j, 1] = (l1 * cot2 + l3 * cot0) / 8.0
+        fa[:, j, 2] = (l2 * cot1 + l3 * cot0) / 8.0
+        # A query x replacing vertex j must lie on the side of vertex j; for a flat
+        # tetrahedron that side is read from its neighbour (x is on the far side of
+        # the neighbour's apex) or, on the hull, from a point inside the hull.
+        toward = np.sign(_dot(fn[:, j], V[:, j] - P0))
+        u = neigh[:, j]
+        apex = np.zeros((nt, 3))
+        has = u >= 0
+        back = np.argmax(neigh[u[has]] == np.flatnonzero(has)[:, None], axis=1)
+        apex[has] = pts[verts[u[has], back]]
+        side = np.where(
+            has, -np.sign(_dot(fn[:, j], apex - P0)), np.sign(_dot(fn[:, j], inside - P0))
+        )
+        side[has & flat[np.maximum(u, 0)]] = 0.0
+        fsgn[:, j] = -np.where(flat, side, toward)
+        # Height of the tetrahedron's circumcentre above the face, towards vertex j.
+        h = _dot(cc - fc[:, j], fn[:, j]) * toward
+        h[flat] = 0.0
+        for m, k in enumerate(others):
+            tau[:, k] += fa[:, j, m] * h / 3.0
+    return _Tables(
+        centre=centre,
+        scale=scale,
+        pts=pts,
+        verts=verts,
+        neigh=neigh,
+        cc=cc,
+        r2=r2,
+        flat=flat,
+        fsgn=fsgn,
+        tau=tau,
+        fc=fc,
+        fn=fn,
+        fa=fa,
+    )
+
+
+def _tables_for(sites: np.ndarray, tri: Delaunay | None) -> tuple[Delaunay, _Tables]:
+    if tri is None:
+        tri = triangulate(sites)
+    else:
+        if not isinstance(tri, Delaunay) or tri.ndim != 3:
+            raise WorkbenchError("tri: expected a 3D scipy.spatial.Delaunay (see triangulate)")
+        p = np.asarray(sites, dtype=np.float64)
+        if p.shape != tri.points.shape or not np.array_equal(p, tri.points):
+            raise WorkbenchError("tri: the triangulation was built on other sites")
+    tab = _TABLES.get(tri)
+    if tab is None:
+        tab = _build_tables(tri)
+        _TABLES[tri] = tab
+    return tri, tab
+
+
+def _run_kernel(tab: _Tables, X: np.ndarray, start: np.ndarray, cap: int, keep_zeros: bool):
+    n = len(X)
+    nchunks = -(-n // _CHUNK)  # ceil
+    buf_idx = np.empty(nchunks * _CHUNK * cap, np.int32)
+    buf_val = np.empty(nchunks * _CHUNK * cap, np.float64)
+    pos = np.zeros(n, np.int64)
+    cnt = np.zeros(n, np.int64)
+    status = np.zeros(n, np.int64)
+    steps = 2 * len(tab.verts) + 16 if _WALK_STEPS is None else _WALK_STEPS
+    _k.sibson_rows(
+        X,
+        start,
+        tab.pts,
+        tab.verts,
+        tab.neigh,
+        tab.cc,
+        tab.r2,
+        tab.flat,
+        tab.fsgn,
+        tab.tau,
+        tab.fc,
+        tab.fn,
+        tab.fa,
+        SNAP_TOLERANCE**2,
+        FLAT_TOLERANCE,
+        NEGATIVE_TOLERANCE,
+        keep_zeros,
+        _CHUNK,
+        cap,
+        steps,
+        buf_idx,
+        buf_val,
+        pos,
+        cnt,
+        status,
+    )
+    return buf_idx, buf_val, pos, cnt, status
+
+
+def _raise_for(status: np.ndarray, codes: tuple[int, ...], queries: np.ndarray, what: str) -> None:
+    bad = np.flatnonzero(np.isin(status, codes))
+    if len(bad):
+        i = int(bad[0])
+        x, y, z = (float(v) for v in queries[i])
+        raise WorkbenchError(
+            f"{len(bad)} of {len(status)} queries {what} (first: query {i} at "
+            f"({x:.6g}, {y:.6g}, {z:.6g}))"
+        )
+
+
+def _rows(sites, queries, tri, keep_zeros: bool) -> sp.csr_matrix:
+    tri, tab = _tables_for(sites, tri)
+    Q = _as_points(queries, "queries")
+    m, n = len(tab.pts), len(Q)
+    if n == 0:
+        return sp.csr_matrix((0, m))
+    X = np.ascontiguousarray((Q - tab.centre) * tab.scale)
+    start = np.full(n, _k.WALK, np.int64)
+    buf_idx, buf_val, pos, cnt, status = _run_kernel(tab, X, start, _ROOM, keep_zeros)
+    # Second pass, with room for every site and Qhull's point location, for the rows
+    # that did not fit and the (rare) queries the walk gave up on.
+    redo = np.flatnonzero((status == _k.OVERFLOW) | (status == _k.LOST))
+    if len(redo):
+        start2 = tri.find_simplex(Q[redo]).astype(np.int64)
+        b_idx, b_val, p2, c2, s2 = _run_kernel(tab, X[redo], start2, m, keep_zeros)
+        status[redo], cnt[redo] = s2, c2
+    n_out = int((status == _k.OUTSIDE).sum())
+    n_on = int((status == _k.ON_HULL).sum())
+    _raise_for(
+        status,
+        (_k.OUTSIDE, _k.ON_HULL),
+        Q,
+        f"are not strictly inside the convex hull of the sites ({n_out} outside, {n_on} on "
+        "its boundary); enclose them with workbench.geometry.cage.enclosing_cage",
+    )
+    _raise_for(
+        status, (_k.NUMERIC,), Q, "hit a numerical failure (negative coordinate or cell volume)"
+    )
+    if (status != _k.OK).any():  # the second pass has room for all: cannot happen
+        raise WorkbenchError("sibson: internal error, unresolved rows after the second pass")
+    indptr = np.zeros(n + 1, np.int64)
+    np.cumsum(cnt, out=indptr[1:])
+    indices = np.empty(int(indptr[-1]), np.int32)
+    data = np.empty(int(indptr[-1]), np.float64)
+    first = np.ones(n, bool)
+    first[redo] = False
+    rows = np.flatnonzero(first) if len(redo) else np.arange(n)
+    _k.compact_rows(rows, pos[rows], cnt[rows], buf_idx, buf_val, indptr, indices, data)
+    if len(redo):
+        _k.compact_rows(redo, p2, c2, b_idx, b_val, indptr, indices, data)
+    mat = sp.csr_matrix((data, indices, indptr), shape=(n, m), copy=False)
+    mat.has_sorted_indices = True
+    return mat
+
+
+def sibson_coordinates(
+    sites: np.ndarray, queries: np.ndarray, *, tri: Delaunay | None = None
+) -> sp.csr_matrix:
+    """Exact Sibson coordinates of query points with respect to sites.
+
+    Parameters
+    ----------
+    sites
+        (M, 3) float64 site positions in model units (see :func:`triangulate` for
+        what is refused).
+    queries
+        (N, 3) float64 query positions in the same units, all strictly inside the
+        convex hull of the sites (use :func:`workbench.geometry.cage.enclosing_cage`).
+    tri
+        The triangulation of exactly these sites from :func:`triangulate`; pass it
+        when calling repeatedly on the same sites (the per-tetrahedron tables are
+        cached on it, so later calls only pay for the queries).
+
+    Returns
+    -------
+    scipy.sparse.csr_matrix
+        (N, M) float64, sorted indices, no stored zeros. Row ``q`` holds the
+        coordinates of query ``q``: non-negative, summing to 1 (to rounding), and
+        ``W @ sites`` reproduces ``queries``. A query within
+        ``SNAP_TOLERANCE * diagonal`` of a site gets that site's unit row.
+
+    Raises
+    ------
+    WorkbenchError
+        Bad sites (see :func:`triangulate`), non-finite queries, or queries outside
+        or on the boundary of the convex hull: the message says how many and gives
+        the first index and position.
+    """
+    return _rows(sites, queries, tri, keep_zeros=False)
+
+
+def natural_neighbours(
+    sites: np.ndarray, queries: np.ndarray, *, tri: Delaunay | None = None
+) -> sp.csr_matrix:
+    """Natural neighbours of each query: the vertices of its conflict tetrahedra.
+
+    Parameters
+    ----------
+    sites, queries, tri
+        As for :func:`sibson_coordinates`.
+
+    Returns
+    -------
+    scipy.sparse.csr_matrix
+        (N, M) bool pattern, sorted indices. It contains the support of
+        :func:`sibson_coordinates` (equal to it except at co-spherical ties, where a
+        neighbour can lose exactly zero volume); a query on a site has that site only.
+    """
+    mat = _rows(sites, queries, tri, keep_zeros=True)
+    pattern = sp.csr_matrix(
+        (np.ones(mat.nnz, dtype=bool), mat.indices, mat.indptr), shape=mat.shape
+    )
+    pattern.has_sorted_indices = True
+    return pattern
+
+
+def _clip_volume(verts: np.ndarray, planes: np.ndarray, tol: float) -> float:
+    """Volume of conv(verts) ∩ {y : a.y + b <= 0 for each row (a, b) of planes}."""
+    for a_b in planes:
+        side = verts @ a_b[:3] + a_b[3]
+        if (side <= tol).all():
+            continue
+        if (side >= -tol).all():
+            return 0.0
+        try:
+            hull = ConvexHull(verts)
+        except QhullError:
+            return 0.0  # flat: no volume left
+        # Edges of the triangulated hull (diagonals of flat facets included: the
+        # points where they cross the plane lie in the clipped polytope anyway).
+        s = hull.simplices
+        e = np.unique(np.sort(np.vstack([s[:, [0, 1]], s[:, [1, 2]], s[:, [0, 2]]]), 1), axis=0)
+        si, sj = side[e[:, 0]], side[e[:, 1]]
+        cross = ((si < -tol) & (sj > tol)) | ((si > tol) & (sj < -tol))
+        t = si[cross] / (si[cross] - sj[cross])
+        new = verts[e[cross, 0]] + t[:, None] * (verts[e[cross, 1]] - verts[e[cross, 0]])
+        verts = np.vstack([verts[side <= tol], new])
+    if len(verts) < 4:
+        return 0.0
+    try:
+        return float(ConvexHull(verts).volume)
+    except QhullError:
+        return 0.0
+
+
+def sibson_coordinates_bruteforce(
+    sites: np.ndarray, query: np.ndarray, *, box_scale: float = 1e3
+) -> np.ndarray:
+    """Slow reference: Sibson coordinates from explicit Voronoi cell volumes.
+
+    Independent of the Delaunay machinery above: the new Voronoi cell ``V_x`` of
+    ``x`` is a half-space intersection (Qhull's ``HalfspaceIntersection``, with
+    ``x`` itself as the interior point); the part ``V_x ∩ V_i`` taken from each
+    site is ``V_x`` clipped by the bisector half-spaces of ``p_i`` (vertices inside
+    kept, edge crossings added, hull retaken), measured with ``ConvexHull.volume``.
+    No volume is a difference, so the result keeps its relative precision even for
+    the huge cells near the hull. Tens of milliseconds per query; meant for tests
+    and benchmarks.
+
+    Parameters
+    ----------
+    sites
+        (M, 3) site positions in model units.
+    query
+        (3,) query position strictly inside the convex hull of the sites.
+    box_scale
+        ``V_x`` is clipped to the sites' bounding box grown to this many times its
+        size, only to keep Qhull's input bounded; the function checks that the box
+        does not cut the cell.
+
+    Returns
+    -------
+    numpy.ndarray
+        (M,) coordinates, summing to 1.
+
+    Raises
+    ------
+    WorkbenchError
+        The query is not strictly inside the hull (its cell reaches the box), or the
+        pieces do not add up to the cell (a failure of the reference itself).
+    """
+    p = _as_points(sites, "sites")
+    x = _as_points(np.reshape(query, (1, 3)), "query")[0]
+    d = np.linalg.norm(p - x, axis=1)
+    if d.min() == 0.0:
+        out = np.zeros(len(p))
+        out[int(np.argmin(d))] = 1.0
+        return out
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    mid, half = 0.5 * (lo + hi), 0.5 * box_scale * float(np.max(hi - lo))
+    box = np.vstack(
+        [
+            np.hstack([np.eye(3), -(mid + half)[:, None]]),
+            np.hstack([-np.eye(3), (mid - half)[:, None]]),
+        ]
+    )
+    # |y - x| <= |y - p_j|  <=>  2 (p_j - x) . y + |x|^2 - |p_j|^2 <= 0
+    hx = np.hstack([2.0 * (p - x), (x @ x - _dot(p, p))[:, None]])
+    verts = HalfspaceIntersection(np.vstack([hx, box]), x).intersections
+    if (np.abs(verts - mid) >= 0.999 * half).any():
+        raise WorkbenchError("bruteforce: the query's Voronoi cell is unbounded (outside the hull)")
+    vol_x = ConvexHull(verts).volume
+    # Plane offsets are in squared length units: compare with a relative tolerance.
+    tol = 1e-12 * float(np.max(np.abs(verts - x)) + np.max(d)) ** 2
+    # Candidates: sites whose bisector with x carries cell vertices.
+    cand = np.flatnonzero((np.abs(verts @ hx[:, :3].T + hx[:, 3]) <= 1e3 * tol).any(axis=0))
+    lam = np.zeros(len(p))
+    for i in cand:
+        o = np.delete(p, i, axis=0)
+        planes = np.hstack([2.0 * (o - p[i]), (p[i] @ p[i] - _dot(o, o))[:, None]])
+        lam[i] = _clip_volume(verts, planes, tol)
+    total = lam.sum()
+    if not np.isclose(total, vol_x, rtol=1e-9):
+        raise WorkbenchError(f"bruteforce: pieces {total:.12g} != cell volume {vol_x:.12g}")
+    return lam / vol_x

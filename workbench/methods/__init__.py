@@ -1,0 +1,1 @@
+"""Deformation methods behind one interface (entry-point group ``facewb.methods``)."""

@@ -1,0 +1,1 @@
+"""Preparing a face model: clean-up, target consistency, calibration (DFFD), photo targets."""

@@ -1,0 +1,1 @@
+"""Speech: text -> timed phonemes (espeak-ng) -> visemes / Mandarin groups -> FAP stream."""

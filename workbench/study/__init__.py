@@ -1,0 +1,1 @@
+"""The model-dependence study: methods x models x FAPs, measured, reported, run on Dask."""

@@ -1,0 +1,1 @@
+"""Viewing: the session, the plugin API, meshes for PyVista, rendering, the model summary."""

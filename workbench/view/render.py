@@ -1,0 +1,643 @@
+"""Offscreen rendering: the one module that knows VTK/PyVista settings.
+
+Everything that becomes a picture goes through here, so that screenshots are
+deterministic: fixed window size, camera (computed from the model's bounds
+only), lights, colours and no anti-aliasing tricks that vary between runs.
+
+Views
+-----
+``front``
+    Camera on +z looking at the face (gaze direction reversed), +y up.
+``side``
+    Camera on +x (the face's left) looking along -x: the left profile.
+``three-quarter``
+    Camera rotated 35 degrees from the front towards the face's left and
+    10 degrees up.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import shutil
+import tempfile
+from collections.abc import Iterable
+from pathlib import Path
+
+import numpy as np
+
+from workbench.atomic import atomic_path
+from workbench.errors import WorkbenchError
+from workbench.model import FaceModel, Part
+from workbench.view.meshes import part_to_polydata
+
+# VTK otherwise tries an X display first and logs "bad X server connection".
+os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+
+import pyvista as pv  # noqa: E402
+
+VIEWS: dict[str, tuple[float, float]] = {
+    # name: (azimuth towards +x in degrees, elevation in degrees)
+    "front": (0.0, 0.0),
+    "side": (90.0, 0.0),
+    "three-quarter": (35.0, 10.0),
+}
+
+#: Default colours per part role (RGB in [0, 1]).
+ROLE_COLORS: dict[str, tuple[float, float, float]] = {
+    "skin": (0.93, 0.77, 0.66),
+    "eyeball_l": (0.97, 0.97, 0.95),
+    "eyeball_r": (0.97, 0.97, 0.95),
+    "teeth_upper": (0.96, 0.94, 0.86),
+    "teeth_lower": (0.96, 0.94, 0.86),
+    "tongue": (0.80, 0.42, 0.45),
+    "glasses": (0.15, 0.15, 0.18),
+    "hair": (0.25, 0.17, 0.10),
+    "other": (0.70, 0.70, 0.70),
+}
+
+#: Parts hidden behind the lips in a neutral face (their points are not labelled).
+#: Suffixes :func:`animate` writes as a video; other media suffixes are refused.
+VIDEO_SUFFIXES = (".mp4", ".m4v", ".mov", ".mkv")
+_MEDIA_SUFFIXES = frozenset({".avi", ".gif", ".webm", ".wmv", ".flv", ".mpg", ".mpeg", ".png",
+                             ".jpg", ".jpeg", ".tif", ".tiff", ".bmp", ".webp"}) | set(
+    VIDEO_SUFFIXES)
+
+INTERIOR_ROLES = frozenset({"teeth_upper", "teeth_lower", "tongue"})
+
+#: The inside of the skin seen through the mouth or the neck: a dark mouth cavity.
+CAVITY_COLOR = (0.22, 0.07, 0.07)
+
+BACKGROUND = (1.0, 1.0, 1.0)
+DEFAULT_SIZE = (800, 600)
+VIEW_ANGLE_DEG = 30.0
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """``"800x600"`` -> ``(800, 600)``; raises ValueError on anything else."""
+    w, sep, h = text.lower().partition("x")
+    if not sep or not w.isdigit() or not h.isdigit() or int(w) < 16 or int(h) < 16:
+        raise ValueError(f"size must look like 800x600, got {text!r}")
+    return int(w), int(h)
+
+
+def make_plotter(
+    size: tuple[int, int] = DEFAULT_SIZE, shape=(1, 1), off_screen: bool = True
+) -> pv.Plotter:
+    """A plotter (offscreen by default) with the workbench's fixed background and lights."""
+    pl = pv.Plotter(off_screen=off_screen, window_size=list(size), shape=shape, lighting="none")
+    pl.set_background(BACKGROUND)
+    _add_lights(pl)  # Plotter.add_light lights every subplot's renderer
+    pl.subplot(0, 0)
+    return pl
+
+
+def _add_lights(pl: pv.Plotter) -> None:
+    # A key light from the upper left front, a fill from the right and a
+    # weak back light; camera lights so every view is lit the same way.
+    for pos, intensity in (((-0.6, 0.7, 1.0), 0.75), ((0.8, 0.1, 0.8), 0.35), ((0, 0.3, -1), 0.2)):
+        light = pv.Light(
+            position=pos, focal_point=(0, 0, 0), intensity=intensity, light_type="camera light"
+        )
+        light.positional = False
+        pl.add_light(light)
+
+
+def part_color(part: Part) -> tuple[float, float, float]:
+    return (
+        part.color if part.color is not None else ROLE_COLORS.get(part.role, ROLE_COLORS["other"])
+    )
+
+
+def add_model(
+    pl: pv.Plotter,
+    model: FaceModel,
+    vertices: dict[str, np.ndarray] | None = None,
+    opacity: float = 1.0,
+    skin_scalars: np.ndarray | None = None,
+    **scalar_kw,
+) -> dict[str, pv.PolyData]:
+    """Add every part of ``model`` to the current subplot; returns the meshes by part name.
+
+    Parameters
+    ----------
+    vertices
+        Optional deformed positions by part name (a pose).
+    skin_scalars
+        Optional per-vertex scalars drawn on the skin (keywords go to ``add_mesh``).
+    """
+    meshes = {}
+    for part in model.parts.values():
+        mesh = part_to_polydata(part, None if vertices is None else vertices.get(part.name))
+        kw = dict(smooth_shading=True, specular=0.15, specular_power=12.0, opacity=opacity)
+        if part.role == "skin" and faces_outward(part):
+            # Through the open mouth, eyes or neck one sees the skin's inside: draw it as a
+            # dark cavity, not as lit skin. A second actor over the same mesh shows only the
+            # back faces (VTK ignores a backface property's colour when the mesh has RGB
+            # scalars), so both follow when the mesh's points are updated in place.
+            kw["culling"] = "back"
+            pl.add_mesh(mesh, color=CAVITY_COLOR, culling="front", smooth_shading=True,
+                        ambient=0.25, diffuse=0.6, specular=0.0, opacity=opacity,
+                        pickable=False)
+        if part.role == "skin" and skin_scalars is not None:
+            mesh.point_data["scalars"] = np.asarray(skin_scalars)
+            pl.add_mesh(mesh, scalars="scalars", **kw, **scalar_kw)
+        elif "rgb" in mesh.point_data:
+            pl.add_mesh(mesh, scalars="rgb", rgb=True, **kw)
+        else:
+            pl.add_mesh(mesh, color=part_color(part), **kw)
+        meshes[part.name] = mesh
+    return meshes
+
+
+@functools.lru_cache(maxsize=32)
+def faces_outward(part: Part) -> bool:
+    """Whether ``part``'s triangles are wound with their normals pointing out of it.
+
+    True when the area-weighted normals point away from the part's centroid on
+    the whole (open meshes such as a face with an open mouth and neck count);
+    a mesh wound the other way, or inconsistently, gives False, and its inside
+    is then drawn like its outside. Cached per part (parts are immutable and
+    hashed by identity), since every redraw asks.
+    """
+    V, F = np.asarray(part.vertices), np.asarray(part.faces)
+    if len(F) == 0:
+        return False
+    T = V[F]
+    n = np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0])  # length = 2 x area
+    used = np.zeros(len(V), bool)
+    used[F.ravel()] = True
+    out = T.mean(axis=1) - V[used].mean(axis=0)
+    return float(np.einsum("ij,ij->", n, out)) > 0.0
+
+
+def facing_cosines(model: FaceModel, eye: np.ndarray) -> dict[str, float]:
+    """Per feature point, the cosine between its surface normal and the direction to ``eye``.
+
+    The normal of a skin point is the skin's vertex normal there (turned round
+    when the skin is wound inward, :func:`faces_outward`); a point on a rigid
+    part (eyeball) uses the direction from the part's pivot. Free points (inside
+    the head, like 7.1) and points on the teeth and tongue, which sit behind the
+    closed lips of a neutral face, are left out. ``eye`` in model units.
+    """
+    skin = model.skin
+    normals = np.asarray(
+        part_to_polydata(skin)
+        .compute_normals(cell_normals=False, split_vertices=False, auto_orient_normals=False)
+        .point_data["Normals"]
+    )
+    if not faces_outward(skin):
+        normals = -normals
+    out: dict[str, float] = {}
+    for fp_id, fp in model.feature_points.items():
+        if fp.part is None:
+            continue
+        part = model.part(fp.part)
+        if part.role in INTERIOR_ROLES:
+            continue
+        n = normals[fp.vertex] if part.role == "skin" else fp.position - part.pivot
+        to_eye = np.asarray(eye, np.float64) - fp.position
+        scale = float(np.linalg.norm(n) * np.linalg.norm(to_eye))
+        if scale > 0:
+            out[fp_id] = float(np.dot(n, to_eye)) / scale
+    return out
+
+
+def facing_feature_points(model: FaceModel, eye: np.ndarray) -> list[str]:
+    """Feature points whose surface faces a camera at ``eye`` (:func:`facing_cosines` > 0).
+
+    Used so that labels on the far side of the head do not clutter a side or
+    three-quarter view.
+    """
+    return [i for i, c in facing_cosines(model, eye).items() if c > 0]
+
+
+def add_feature_point_labels(
+    pl: pv.Plotter,
+    model: FaceModel,
+    ids: Iterable[str] | None = None,
+    font_size: int = 10,
+    texts: bool = True,
+) -> None:
+    """Mark feature points with small spheres and their ids.
+
+    By default only the points facing the current camera are labelled
+    (:func:`facing_feature_points`); call after :func:`set_view`.
+    """
+    if ids is None:
+        ids = facing_feature_points(model, np.array(pl.camera.position))
+    ids = list(ids)
+    if not ids:
+        return
+    P = np.array([model.position(i) for i in ids])
+    pl.add_points(P, color=(0.85, 0.1, 0.1), point_size=7, render_points_as_spheres=True)
+    if not texts:
+        return
+    pl.add_point_labels(
+        P,
+        ids,
+        font_size=font_size,
+        point_size=1,
+        shape_opacity=0.55,
+        always_visible=True,
+        text_color="black",
+        shape_color="white",
+    )
+
+
+def set_view(pl: pv.Plotter, model: FaceModel, view: str = "front", zoom: float = 1.0) -> None:
+    """Place the camera for a named view from the model's bounds only (deterministic)."""
+    if view not in VIEWS:
+        raise ValueError(f"unknown view {view!r} (one of {', '.join(VIEWS)})")
+    az, el = np.radians(VIEWS[view])
+    lo, hi = model.bounds
+    centre = (lo + hi) / 2
+    radius = float(np.linalg.norm(hi - lo)) / 2
+    distance = radius / np.tan(np.radians(VIEW_ANGLE_DEG) / 2) * 1.05 / zoom
+    direction = np.array([np.sin(az) * np.cos(el), np.sin(el), np.cos(az) * np.cos(el)])
+    pl.camera.focal_point = tuple(centre)
+    pl.camera.position = tuple(centre + distance * direction)
+    pl.camera.up = (0.0, 1.0, 0.0)
+    pl.camera.view_angle = VIEW_ANGLE_DEG
+    pl.camera.clipping_range = (distance * 0.05, distance * 4)
+
+
+def screenshot(pl: pv.Plotter, path: str | Path) -> Path:
+    """Save the plotter's image as PNG, atomically; returns the path."""
+    return write_png(snapshot(pl), path)
+
+
+def snapshot(pl: pv.Plotter) -> np.ndarray:
+    """The plotter's current image as an (h, w, 3) uint8 array, top row first."""
+    return np.asarray(pl.screenshot(return_img=True))[..., :3].copy()
+
+
+def read_png(path: str | Path) -> np.ndarray:
+    """(h, w, 3) uint8 RGB array of a PNG, top row first."""
+    img = pv.read(str(path))
+    arr = np.asarray(img.point_data[img.point_data.keys()[0]])
+    w, h = img.dimensions[0], img.dimensions[1]
+    return arr.reshape(h, w, -1)[::-1, :, :3].astype(np.uint8)
+
+
+def write_png(image: np.ndarray, path: str | Path) -> Path:
+    """Write an (h, w, 3) uint8 array as PNG, atomically; ``path`` must end in ``.png``."""
+    path = Path(path)
+    if path.suffix.lower() != ".png":
+        raise WorkbenchError(f"{path}: pictures are written as PNG; give a .png file name")
+    image = np.ascontiguousarray(np.asarray(image, dtype=np.uint8)[::-1])
+    h, w = image.shape[:2]
+    grid = pv.ImageData(dimensions=(w, h, 1))
+    grid.point_data["rgb"] = image.reshape(-1, image.shape[2])
+    with atomic_path(path, suffix=".png") as tmp:
+        grid.save(str(tmp))
+    return path
+
+
+def model_image(
+    model: FaceModel,
+    size: tuple[int, int] = DEFAULT_SIZE,
+    view: str = "front",
+    labels: bool = False,
+    vertices: dict[str, np.ndarray] | None = None,
+) -> np.ndarray:
+    """Render a model (optionally posed) to an (h, w, 3) uint8 image; see :func:`render_model`."""
+    pl = make_plotter(size)
+    try:
+        add_model(pl, model, vertices=vertices)
+        set_view(pl, model, view)
+        if labels:
+            add_feature_point_labels(pl, model)
+        return snapshot(pl)
+    finally:
+        pl.close()
+
+
+def render_model(
+    model: FaceModel,
+    path: str | Path,
+    size: tuple[int, int] = DEFAULT_SIZE,
+    view: str = "front",
+    labels: bool = False,
+    vertices: dict[str, np.ndarray] | None = None,
+) -> Path:
+    """Render a model (optionally posed) to a PNG file.
+
+    Parameters
+    ----------
+    model
+        The face model.
+    path
+        Output PNG; written atomically.
+    size
+        Window size in pixels (width, height).
+    view
+        One of :data:`VIEWS`.
+    labels
+        Draw the feature points with their ids.
+    vertices
+        Optional deformed vertex positions by part name.
+    """
+    return write_png(model_image(model, size, view, labels, vertices), path)
+
+
+def render_photo(
+    model: FaceModel,
+    view: str,
+    path: str | Path,
+    size: tuple[int, int] = (800, 800),
+):
+    """Render a front or side "photo" with an orthographic camera, and its 2D feature points.
+
+    The test photos of the two-photo calibration: the picture is written to
+    ``path`` and the returned :class:`workbench.prepare.photos.PhotoPoints` holds the
+    exact pixel positions of the feature points that face the camera and the
+    camera itself (write it with :func:`workbench.prepare.photos.write_photo_points`).
+
+    Parameters
+    ----------
+    model
+        The model to photograph.
+    view
+        ``"front"`` or ``"side"`` (camera on +x, the face's left).
+    path
+        Output PNG.
+    size
+        (width, height) pixels.
+    """
+    from workbench.prepare.photos import OrthoCamera, PhotoPoints
+
+    if view not in ("front", "side"):
+        raise ValueError(f"photos are front or side views, not {view!r}")
+    w, h = size
+    pl = make_plotter(size)
+    try:
+        add_model(pl, model)
+        set_view(pl, model, view)
+        lo, hi = model.bounds
+        centre = (lo + hi) / 2
+        half_height = float(np.linalg.norm(hi - lo)) / 2 * 1.05
+        pl.camera.parallel_projection = True
+        pl.camera.parallel_scale = half_height
+        screenshot(pl, path)
+        eye = np.array(pl.camera.position)
+    finally:
+        pl.close()
+    s = (h / 2) / half_height  # pixels per model unit
+    # The focal point (box centre) projects to the image centre.
+    hc = centre[0] if view == "front" else -centre[2]
+    cam = OrthoCamera(view, s, w / 2 - s * hc, h / 2 + s * centre[1])
+    from workbench.mpeg4 import feature_point
+
+    # A profile shows the midline points on its outline (nose tip, chin): their normals are
+    # at right angles to the view, so a side photo keeps the midline to about 10 degrees past.
+    ids = [i for i, c in facing_cosines(model, eye).items()
+           if c > 0 or (view == "side" and c > -0.17 and feature_point(i).side == "M")]
+    uv = cam.project(np.array([model.position(i) for i in ids]))
+    points = {i: (float(u), float(v)) for i, (u, v) in zip(ids, uv, strict=True)}
+    return PhotoPoints(view, (w, h), points, cam, Path(path).name)
+
+
+# -- plugin layers -------------------------------------------------------------
+
+#: Colours of integer categories (region plugins): outside, and up to 9 classes.
+CATEGORY_COLORS = (
+    "#d9d9d9",
+    "#4c72b0",
+    "#dd8452",
+    "#55a868",
+    "#c44e52",
+    "#8172b3",
+    "#937860",
+    "#da8bc3",
+    "#8c8c8c",
+    "#ccb974",
+)
+
+
+def _scalar_bar_args(title: str, n_viewports: int) -> dict:
+    # One viewport: a vertical bar at the right. Several: a horizontal bar under
+    # each face, since a narrow viewport has no room at the side.
+    common = dict(title=title, title_font_size=14, label_font_size=12, n_labels=5, fmt="%.3g")
+    if n_viewports > 1:
+        return dict(common, vertical=False, position_x=0.15, position_y=0.04, width=0.7,
+                    height=0.08)
+    return dict(common, vertical=True, position_x=0.86, position_y=0.15, height=0.7, width=0.06)
+
+
+def add_layer(pl: pv.Plotter, layer) -> None:
+    """Draw a :class:`workbench.view.plugin.Layer` into ``pl`` (one subplot per viewport)."""
+    seen_titles: set[str] = set()
+    for lm in layer.meshes:
+        pl.subplot(0, lm.viewport)
+        kw: dict = dict(
+            opacity=lm.opacity,
+            style=lm.style,
+            point_size=lm.point_size,
+            line_width=lm.line_width,
+            smooth_shading=lm.smooth_shading and lm.style == "surface",
+            specular=0.15 if lm.style == "surface" else 0.0,
+        )
+        if lm.style == "points":
+            kw["render_points_as_spheres"] = True
+        if lm.scalars is not None:
+            title = lm.scalar_bar_title or lm.scalars
+            # pyvista keys scalar bars by title: keep them unique per layer
+            while title in seen_titles:
+                title += " "
+            seen_titles.add(title)
+            kw.update(
+                scalars=lm.scalars,
+                show_scalar_bar=lm.show_scalar_bar,
+                scalar_bar_args=_scalar_bar_args(title, layer.n_viewports),
+            )
+            if lm.categories:
+                n = max(lm.categories) + 1
+                kw.update(
+                    categories=True,
+                    cmap=list(CATEGORY_COLORS[:n]),
+                    clim=(0, n - 1),
+                    annotations={float(i): t for i, t in lm.categories.items()},
+                    n_colors=n,
+                )
+                kw["scalar_bar_args"].update(n_labels=0)
+            else:
+                kw.update(cmap=lm.cmap or "viridis", clim=lm.clim)
+        else:
+            kw["color"] = lm.color if lm.color is not None else ROLE_COLORS["skin"]
+        pl.add_mesh(lm.dataset, **kw)
+        if lm.vectors is not None:
+            arrows = lm.dataset.glyph(
+                orient=lm.vectors,
+                scale=lm.vectors,
+                factor=lm.arrow_scale,
+                geom=pv.Arrow(shaft_radius=0.04, tip_radius=0.1),
+            )
+            pl.add_mesh(arrows, color=(0.1, 0.1, 0.1), smooth_shading=False)
+    for lab in layer.labels:
+        pl.subplot(0, lab.viewport)
+        P = np.asarray(lab.points, dtype=np.float64).reshape(-1, 3)
+        if len(P):
+            pl.add_point_labels(
+                P,
+                list(lab.texts),
+                font_size=10,
+                point_size=1,
+                shape_opacity=0.6,
+                always_visible=True,
+                text_color=lab.color,
+                shape_color="white",
+            )
+    for v, title in enumerate(layer.titles or [layer.title]):
+        if v < layer.n_viewports:
+            pl.subplot(0, v)
+            pl.add_text(title, position="upper_left", font_size=11, color="black")
+    pl.subplot(0, 0)
+
+
+def layer_plotter(
+    layer,
+    models,
+    size: tuple[int, int] = DEFAULT_SIZE,
+    view: str = "front",
+    off_screen: bool = True,
+) -> pv.Plotter:
+    """An offscreen plotter showing ``layer``; viewport ``v`` is framed on ``models[v]``.
+
+    Several viewports get linked cameras.
+    """
+    n = max(1, layer.n_viewports)
+    pl = make_plotter(size, shape=(1, n), off_screen=off_screen)
+    add_layer(pl, layer)
+    for v in range(n):
+        pl.subplot(0, v)
+        set_view(pl, models[min(v, len(models) - 1)], view)
+    if n > 1:
+        pl.link_views()
+    pl.subplot(0, 0)
+    return pl
+
+
+def layer_image(
+    layer, models, size: tuple[int, int] = DEFAULT_SIZE, view: str = "front"
+) -> np.ndarray:
+    """Render a layer offscreen to an (h, w, 3) uint8 image."""
+    pl = layer_plotter(layer, models, size, view)
+    try:
+        return snapshot(pl)
+    finally:
+        pl.close()
+
+
+# -- animation -----------------------------------------------------------------
+
+
+def animate(
+    rig,
+    frames,
+    output: str | Path,
+    fps: float = 25.0,
+    size: tuple[int, int] = (640, 480),
+    view: str = "front",
+    n_frames: int | None = None,
+    progress: bool = True,
+) -> Path:
+    """Render FAP frames on a rigged model to an MP4 file or a folder of PNGs.
+
+    Parameters
+    ----------
+    rig
+        A :class:`workbench.animation.rig.Rig`.
+    frames
+        Iterable of held :class:`workbench.animation.fap.FapFrame` (see
+        :func:`workbench.animation.fap.iter_held`); consumed lazily, so a long ``.fap``
+        stream is never loaded whole.
+    output
+        ``*.mp4`` (also ``.m4v``, ``.mov``, ``.mkv``: H.264 through imageio-ffmpeg's
+        bundled ffmpeg, written to a temporary file and renamed at the end) or a
+        folder (one ``frame_00000.png`` per frame). The frames go to a temporary
+        folder beside it first; only a complete run replaces the folder's earlier
+        ``frame_*.png`` (other files there are left alone), so a failed run leaves
+        the folder as it was.
+    fps
+        Frames per second of the video.
+    size
+        (width, height) pixels; even numbers suit H.264.
+    view
+        One of :data:`VIEWS`; the camera is fixed on the neutral face.
+    n_frames
+        Number of frames, for the progress bar (optional).
+    progress
+        Show a rich progress bar.
+
+    Returns
+    -------
+    Path of the video or folder.
+    """
+    from rich.progress import Progress
+
+    output = Path(output)
+    suffix = output.suffix.lower()
+    to_video = suffix in VIDEO_SUFFIXES
+    if suffix in _MEDIA_SUFFIXES and not to_video:
+        raise WorkbenchError(
+            f"{output}: cannot write {suffix} (videos: {', '.join(VIDEO_SUFFIXES)}; "
+            "or a folder name for PNG frames)")
+    if not to_video and output.exists() and not output.is_dir():
+        raise WorkbenchError(f"{output}: exists and is not a folder (PNG frames go in a folder)")
+    model = rig.model
+    pl = make_plotter(size)
+    try:
+        meshes = add_model(pl, model)
+        set_view(pl, model, view)
+        pl.render()
+
+        def images():
+            for frame in frames:
+                posed = rig.pose(frame)
+                for name, mesh in meshes.items():
+                    mesh.points = posed[name]
+                pl.render()
+                yield snapshot(pl)
+
+        with Progress(disable=not progress, transient=True) as bar:
+            task = bar.add_task(f"rendering {output.name}", total=n_frames)
+            if to_video:
+                import imageio_ffmpeg
+
+                with atomic_path(output) as tmp:
+                    writer = imageio_ffmpeg.write_frames(
+                        str(tmp), size, fps=fps, codec="libx264", pix_fmt_out="yuv420p",
+                        macro_block_size=1, output_params=["-loglevel", "error"],
+                    )
+                    writer.send(None)
+                    try:
+                        for img in images():
+                            writer.send(np.ascontiguousarray(img))
+                            bar.advance(task)
+                    finally:
+                        writer.close()
+            else:
+                output.parent.mkdir(parents=True, exist_ok=True)
+                tmp = Path(tempfile.mkdtemp(prefix=f".{output.name}.", dir=output.parent))
+                try:
+                    for k, img in enumerate(images()):
+                        write_png(img, tmp / f"frame_{k:05d}.png")
+                        bar.advance(task)
+                    _replace_frames(tmp, output)
+                finally:
+                    shutil.rmtree(tmp, ignore_errors=True)
+    finally:
+        pl.close()
+    return output
+
+
+def _replace_frames(new: Path, output: Path) -> None:
+    """Put the complete frame folder ``new`` in place of ``output``'s ``frame_*.png``."""
+    if not output.exists():
+        os.replace(new, output)
+        return
+    for old in output.glob("frame_*.png"):
+        old.unlink()
+    for f in sorted(new.iterdir()):
+        os.replace(f, output / f.name)
