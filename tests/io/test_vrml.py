@@ -12,7 +12,9 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from workbench.errors import ParseError
-from workbench.io.vrml import META_TAG, assign_roles, read_vrml, write_vrml
+from workbench.io.roles import assign_roles
+from workbench.io.text import META_TAG
+from workbench.io.vrml import read_vrml, write_vrml
 from workbench.model import FaceModel, Part
 
 HEADER = "#VRML V2.0 utf8\n"

@@ -64,7 +64,7 @@ readers log to the terminal and lose the line numbers), giving one part named
   ``vertex`` needs ``x y z``; ``red green blue`` become vertex colours
   (``uchar`` divided by 255). Element ``face`` needs the list
   ``vertex_indices`` (or ``vertex_index``) with indices in ``0..n-1``;
-  faces are triangulated by the rules of :mod:`workbench.io.vrml` (convex
+  faces are triangulated by :mod:`workbench.io.polygons` (convex
   polygons as fans from their first corner, non-convex ones by ear clipping
   in their plane, faces with fewer than 3 distinct vertices dropped; notes
   count them).
@@ -98,18 +98,17 @@ import numpy as np
 
 from workbench.atomic import atomic_write
 from workbench.errors import ModelError, ParseError, WorkbenchError
-from workbench.io.text import read_text
+from workbench.io.polygons import PolyStats, triangulate
+from workbench.io.roles import assign_roles
+from workbench.io.text import FLOAT, META_TAG, NONFINITE, read_text
 from workbench.model import PART_ROLES, FaceModel, Part, Provenance
 
-__all__ = ["read_mesh", "read_obj", "write_obj", "META_TAG"]
+__all__ = ["read_mesh", "read_obj", "write_obj"]
 
 #: Comment tag of the workbench metadata lines in OBJ files.
-META_TAG = "facewb-meta"
 _META_FORMAT = "1"
 _DEFAULT_NAME = "mesh"
 _IGNORED = frozenset({"vt", "vn", "vp", "usemtl", "mtllib", "s"})
-_FLOAT = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
-_NONFINITE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.I)
 _INT = re.compile(r"[+-]?\d+")
 _NUMBERS = re.compile(r"(?:\s+[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)+\s*")
 
@@ -135,12 +134,12 @@ def _statements(text: str) -> Iterator[tuple[int, str]]:
 
 
 def _float(path: Path, line: int, tok: str, what: str) -> float:
-    if _FLOAT.fullmatch(tok):  # (float() alone would accept "1_0", "nan", " 1")
+    if FLOAT.fullmatch(tok):  # (float() alone would accept "1_0", "nan", " 1")
         x = float(tok)
         if math.isfinite(x):
             return x
         raise ParseError(path, line, f"a finite number in {what}", tok)
-    if _NONFINITE.fullmatch(tok):
+    if NONFINITE.fullmatch(tok):
         raise ParseError(path, line, f"a finite number in {what}", tok)
     raise ParseError(path, line, f"a number in {what}", tok)
 
@@ -339,7 +338,6 @@ def _color_scale(C: np.ndarray, name: str, notes: list[str]) -> np.ndarray | Non
 
 
 def _roles(names: list[str], verts: list[np.ndarray]) -> list[str]:
-    from workbench.io.vrml import assign_roles  # name-to-role rules shared with the VRML reader
 
     exact = [n if n in PART_ROLES else None for n in names]
     roles = assign_roles([[n] for n in names], verts)
@@ -355,7 +353,7 @@ def _roles(names: list[str], verts: list[np.ndarray]) -> list[str]:
 
 def _meta_float3(path: Path, line: int, text: str, what: str) -> np.ndarray:
     words = text.split(",")
-    if len(words) != 3 or not all(_FLOAT.fullmatch(w) for w in words):
+    if len(words) != 3 or not all(FLOAT.fullmatch(w) for w in words):
         raise ParseError(path, line, f"{what} as 3 numbers x,y,z", text)
     v = np.array([float(w) for w in words])
     if not np.isfinite(v).all():
@@ -627,7 +625,7 @@ def _ply_numbers(tokens: list[str], dtype: str) -> tuple[np.ndarray | None, int]
         if integer:
             if not (_INT.fullmatch(t) and abs(int(t)) < 2**63):
                 return None, j
-        elif not (_FLOAT.fullmatch(t) or _NONFINITE.fullmatch(t)):
+        elif not (FLOAT.fullmatch(t) or NONFINITE.fullmatch(t)):
             return None, j
     return np.array(tokens, dtype=kind), -1
 
@@ -833,11 +831,10 @@ def _ply_binary(path: Path, data: bytes, offset: int, order: str,
 def _ply_triangles(V: np.ndarray, lengths: np.ndarray, idx: np.ndarray,
                    notes: list[str]) -> np.ndarray:
     """Triangles of the PLY faces (validated index lists), by the VRML reader's polygon rules."""
-    from workbench.io.vrml import _PolyStats, _triangulate  # one triangulation for every format
 
-    stats = _PolyStats()
+    stats = PolyStats()
     # as a VRML coordIndex: each polygon followed by -1
-    F = _triangulate(np.insert(idx, np.cumsum(lengths), -1), V, stats)
+    F = triangulate(np.insert(idx, np.cumsum(lengths), -1), V, stats)
     if stats.degenerate:
         notes.append(f"dropped {stats.degenerate} degenerate face(s) (fewer than 3 distinct "
                      "vertices)")

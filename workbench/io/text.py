@@ -3,9 +3,18 @@
 from __future__ import annotations
 
 import gzip
+import re
 from pathlib import Path
 
 from workbench.errors import ParseError, WorkbenchError
+
+#: The comment/info tag under which the project's writers keep what a format cannot say
+#: (part names, roles, pivots, units), read back by the same format's reader.
+META_TAG = "facewb-meta"
+#: A decimal number as the text formats write it (``float()`` alone would take "1_0", " 1").
+FLOAT = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
+#: A non-finite number's spelling, refused by the readers with the line named.
+NONFINITE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.I)
 
 
 def read_text(path: Path, *, latin1_fallback: bool = False, gzipped: bool = False) -> str:

@@ -108,13 +108,14 @@ import numpy as np
 from workbench.atomic import atomic_write
 from workbench.errors import ParseError
 from workbench.geometry.transforms import rotation_matrix
-from workbench.io.text import read_text
+from workbench.io.polygons import PolyStats, triangulate
+from workbench.io.roles import assign_roles
+from workbench.io.text import FLOAT, META_TAG, NONFINITE, read_text
 from workbench.model import PART_ROLES, FaceModel, Part, Provenance
 
-__all__ = ["META_TAG", "assign_roles", "read_vrml", "write_vrml"]
+__all__ = ["read_vrml", "write_vrml"]
 
 #: First string of the WorldInfo ``info`` list that carries workbench metadata.
-META_TAG = "facewb-meta"
 _META_FORMAT = 1
 _HEADER = "#VRML V2.0 utf8"
 
@@ -124,8 +125,6 @@ _HEADER = "#VRML V2.0 utf8"
 _SKIP = re.compile(r"(?:[ \t\r\n,]+|#[^\n]*)*")
 # a string (possibly unterminated), a bracket or brace, or a run of other characters
 _TOKEN = re.compile(r'"(?:[^"\\]|\\.)*"?|[\[\]{}]|[^ \t\r\n,\[\]{}#"]+', re.S)
-_FLOAT = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
-_NONFINITE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.I)
 _INT = re.compile(r"[+-]?(?:0[xX][0-9a-fA-F]+|\d+)")
 _IDENT = re.compile(r"[^\x00-\x20\"'#,.\[\]\\{}+\-0-9\x7f][^\x00-\x20\"'#,.\[\]\\{}\x7f]*")
 _BLOCK_STOP = re.compile(r'[\]\[#"{}]')
@@ -333,8 +332,8 @@ class _NumBlock:
         for m in self._words():
             w = m.group()
             if kind == "float":
-                if not _FLOAT.fullmatch(w):
-                    finite = _NONFINITE.fullmatch(w) is not None
+                if not FLOAT.fullmatch(w):
+                    finite = NONFINITE.fullmatch(w) is not None
                     raise self.lexer.error(
                         m.start(), f"a {'finite ' if finite else ''}number in {self.what}", w)
                 v = float(w)
@@ -573,8 +572,8 @@ class _Parser:
             vals = []
             for _ in range(width):
                 w, p = lx.next(f"{width} numbers for {what}")
-                if not _FLOAT.fullmatch(w):
-                    finite = _NONFINITE.fullmatch(w) is not None
+                if not FLOAT.fullmatch(w):
+                    finite = NONFINITE.fullmatch(w) is not None
                     raise lx.error(p, f"a {'finite ' if finite else ''}number for {what}", w)
                 v = float(w)
                 if not math.isfinite(v):
@@ -616,7 +615,7 @@ class _Parser:
             if tok is None:
                 break
             w, p = tok
-            if w.startswith('"') or w in ("TRUE", "FALSE") or _FLOAT.fullmatch(w) or \
+            if w.startswith('"') or w in ("TRUE", "FALSE") or FLOAT.fullmatch(w) or \
                     _INT.fullmatch(w):
                 lx.next(f"a value for {what}")
                 count += 1
@@ -697,251 +696,6 @@ def _collect(nodes, M, ancestors, out, lx, odd) -> None:
                 odd[f"Shape geometry {geom.type}"] += 1
 
 
-# -- polygons ----------------------------------------------------------------
-
-
-def _newell(P: np.ndarray) -> np.ndarray:
-    """Newell normals of polygons ``P`` (m, k, 3) -> (m, 3), not normalised."""
-    Q = np.roll(P, -1, axis=1)
-    return np.stack([
-        ((P[..., 1] - Q[..., 1]) * (P[..., 2] + Q[..., 2])).sum(1),
-        ((P[..., 2] - Q[..., 2]) * (P[..., 0] + Q[..., 0])).sum(1),
-        ((P[..., 0] - Q[..., 0]) * (P[..., 1] + Q[..., 1])).sum(1),
-    ], axis=1)
-
-
-def _is_convex(P: np.ndarray) -> np.ndarray:
-    """(m,) whether each polygon of ``P`` (m, k, 3) has no reflex corner."""
-    n = _newell(P)
-    e = np.roll(P, -1, axis=1) - P
-    turn = np.cross(e, np.roll(e, -1, axis=1))
-    return ((turn * n[:, None, :]).sum(-1) >= 0).all(axis=1)
-
-
-def _fan(P: np.ndarray) -> np.ndarray:
-    """Fan triangles of index rows ``P`` (m, k) -> (m*(k-2), 3), per polygon in order."""
-    m, k = P.shape
-    j = np.arange(1, k - 1)
-    tris = np.stack([np.broadcast_to(P[:, :1], (m, k - 2)), P[:, j], P[:, j + 1]], axis=2)
-    return tris.reshape(-1, 3)
-
-
-def _ear_clip(poly: list[int], V: np.ndarray) -> tuple[list[tuple[int, int, int]], bool]:
-    """Triangulate one simple polygon by ear clipping in its Newell plane.
-
-    Returns the triangles (winding as the polygon's) and whether it succeeded
-    (``False``: no ear found, the rest was fanned: a self-intersecting outline).
-    """
-    P = V[poly]
-    n = _newell(P[None])[0]
-    norm = np.linalg.norm(n)
-    if norm == 0.0:
-        return [(poly[0], poly[i], poly[i + 1]) for i in range(1, len(poly) - 1)], False
-    n = n / norm
-    a = np.array([1.0, 0, 0]) if abs(n[0]) < 0.9 else np.array([0, 1.0, 0])
-    u = np.cross(n, a)
-    u /= np.linalg.norm(u)
-    w = np.cross(n, u)
-    xy = np.stack([P @ u, P @ w], axis=1)  # counter-clockwise seen along -n
-    idx = list(range(len(poly)))
-    tris: list[tuple[int, int, int]] = []
-
-    def cross(o, p, q):
-        return (p[0] - o[0]) * (q[1] - o[1]) - (p[1] - o[1]) * (q[0] - o[0])
-
-    guard = 0
-    while len(idx) > 3 and guard < 10 * len(poly) ** 2:
-        guard += 1
-        found = False
-        for k in range(len(idx)):
-            i0, i1, i2 = idx[k - 1], idx[k], idx[(k + 1) % len(idx)]
-            A, B, C = xy[i0], xy[i1], xy[i2]
-            if cross(A, B, C) <= 0:
-                continue  # reflex or flat corner
-            inside = False
-            for j in idx:
-                if j in (i0, i1, i2):
-                    continue
-                p = xy[j]
-                if cross(A, B, p) >= 0 and cross(B, C, p) >= 0 and cross(C, A, p) >= 0:
-                    inside = True
-                    break
-            if inside:
-                continue
-            tris.append((poly[i0], poly[i1], poly[i2]))
-            del idx[k]
-            found = True
-            break
-        if not found:
-            rest = [poly[i] for i in idx]
-            tris += [(rest[0], rest[i], rest[i + 1]) for i in range(1, len(rest) - 1)]
-            return tris, False
-    tris.append(tuple(poly[i] for i in idx))
-    return tris, True
-
-
-@dataclass
-class _PolyStats:
-    degenerate: int = 0
-    fanned: int = 0
-    clipped: int = 0
-    self_intersecting: int = 0
-
-
-def _triangulate(idx: np.ndarray, V: np.ndarray, stats: _PolyStats) -> np.ndarray:
-    """Triangles of a validated ``coordIndex`` array (``-1`` separators), in polygon order."""
-    if len(idx) == 0:
-        return np.zeros((0, 3), np.int64)
-    if idx[-1] != -1:
-        idx = np.append(idx, -1)
-    sep = np.flatnonzero(idx == -1)
-    starts = np.r_[0, sep[:-1] + 1]
-    lengths = sep - starts
-    ids: list[np.ndarray] = []  # polygon number of each triangle
-    tris: list[np.ndarray] = []
-    slow: list[int] = []
-    for k in np.unique(lengths).tolist():
-        sel = np.flatnonzero(lengths == k)
-        if k < 3:
-            stats.degenerate += len(sel) if k > 0 else 0  # k == 0: "-1 -1", no polygon
-            continue
-        P = idx[starts[sel, None] + np.arange(k)]
-        distinct = (np.diff(np.sort(P, axis=1), axis=1) != 0).all(axis=1)
-        if k == 3:
-            good = distinct
-        else:
-            good = np.zeros(len(sel), bool)
-            good[distinct] = _is_convex(V[P[distinct]])
-            stats.fanned += int(good.sum())
-        slow += sel[~good].tolist()
-        ids.append(np.repeat(sel[good], k - 2))
-        tris.append(_fan(P[good]))
-    for s in slow:
-        poly = idx[starts[s]:starts[s] + lengths[s]].tolist()
-        # merge repeated consecutive corners (cyclically), keeping the first corner first
-        merged = [poly[0]] + [v for prev, v in zip(poly[:-1], poly[1:], strict=True) if v != prev]
-        while len(merged) > 1 and merged[-1] == merged[0]:
-            merged.pop()
-        if len(set(merged)) < 3:
-            stats.degenerate += 1
-            continue
-        if len(merged) == 3:
-            t = np.array([merged], dtype=np.int64)
-        elif len(set(merged)) == len(merged) and _is_convex(V[merged][None])[0]:
-            stats.fanned += 1
-            t = _fan(np.array([merged], dtype=np.int64))
-        else:
-            clipped, ok = _ear_clip(merged, V)
-            stats.clipped += 1
-            stats.self_intersecting += not ok
-            t = np.array(clipped, dtype=np.int64)
-        ids.append(np.full(len(t), s))
-        tris.append(t)
-    if not tris:
-        return np.zeros((0, 3), np.int64)
-    order = np.argsort(np.concatenate(ids), kind="stable")
-    return np.concatenate(tris).astype(np.int64)[order]
-
-
-# -- roles -------------------------------------------------------------------
-
-_EYE = re.compile(r"(left|right|l|r)?(eye|eyes|eyeball|eyeballs|pupil|iris|cornea)"
-                  r"(left|right|l|r)?")
-_TEETH = re.compile(r"(upper|lower|up|low|top|bottom|bot|down)?(teeth|tooth)"
-                    r"(upper|lower|up|low|top|bottom|bot|down)?")
-_HAIR = re.compile(r"hair\w*|beard|mustache|moustache")
-_GLASSES = frozenset({"glasses", "spectacles", "eyeglasses", "sunglasses"})
-_SKIN = frozenset({"head", "face", "skin"})
-_LEFT, _RIGHT = frozenset({"left", "l"}), frozenset({"right", "r"})
-_UP, _LOW = frozenset({"upper", "up", "top"}), frozenset({"lower", "low", "bottom", "bot", "down"})
-
-
-def _name_words(name: str) -> list[str]:
-    """Lower-case words of a name: split at non-letters and camelCase humps."""
-    s = re.sub(r"([a-z])([A-Z])", r"\1 \2", name)
-    return [w for w in re.split(r"[^A-Za-z]+", s.lower()) if w]
-
-
-def _role_from_words(words: list[str]) -> str | None:
-    """Role from name words; ``eye``/``teeth`` still need a side, ``skin?`` is a candidate."""
-    if any(w in _GLASSES for w in words):
-        return "glasses"
-    for w in words:
-        m = _EYE.fullmatch(w)
-        if m:
-            glued = m.group(1) or m.group(3)
-            side = glued or next((x for x in words if x in _LEFT | _RIGHT), None)
-            if side in _LEFT:
-                return "eyeball_l"
-            if side in _RIGHT:
-                return "eyeball_r"
-            return "eye"
-    for w in words:
-        m = _TEETH.fullmatch(w)
-        if m:
-            glued = m.group(1) or m.group(3)
-            side = glued or next((x for x in words if x in _UP | _LOW), None)
-            if side in _UP:
-                return "teeth_upper"
-            if side in _LOW:
-                return "teeth_lower"
-            return "teeth"
-    if "tongue" in words:
-        return "tongue"
-    if any(_HAIR.fullmatch(w) for w in words):
-        return "hair"
-    if any(w in _SKIN for w in words):
-        return "skin?"
-    return None
-
-
-def assign_roles(names: list[list[str]], vertices: list[np.ndarray]) -> list[str]:
-    """Roles of parts from their name chains (own name first, then ancestors).
-
-    Parameters
-    ----------
-    names
-        Per part, the names to look at, most specific first.
-    vertices
-        Per part, its (n, 3) vertices in model units (for the x/y side rules).
-
-    Returns
-    -------
-    list of str
-        One of :data:`~workbench.model.PART_ROLES` per part; exactly one ``skin``.
-    """
-    raw: list[str | None] = []
-    for chain in names:
-        role = None
-        for nm in chain:
-            role = _role_from_words(_name_words(nm))
-            if role is not None:
-                break
-        raw.append(role)
-    cent = [V.mean(axis=0) for V in vertices]
-    teeth = [i for i, r in enumerate(raw) if r == "teeth"]
-    all_teeth = [i for i, r in enumerate(raw) if r in ("teeth", "teeth_upper", "teeth_lower")]
-    mean_y = float(np.mean([cent[i][1] for i in all_teeth])) if all_teeth else 0.0
-    roles: list[str] = []
-    for i, r in enumerate(raw):
-        if r == "eye":
-            x = cent[i][0]
-            r = "eyeball_l" if x > 0 else "eyeball_r" if x < 0 else "other"
-        elif r == "teeth":
-            if len(all_teeth) == 1 or len(teeth) == 0:
-                r = "teeth_upper"
-            else:
-                r = "teeth_upper" if cent[i][1] >= mean_y else "teeth_lower"
-        roles.append(r if r is not None else "other")
-    cands = [i for i, r in enumerate(roles) if r == "skin?"]
-    roles = ["other" if r == "skin?" else r for r in roles]
-    if not cands:
-        cands = [i for i, r in enumerate(roles) if r == "other"] or list(range(len(roles)))
-    skin = max(cands, key=lambda i: (len(vertices[i]), -i))
-    roles[skin] = "skin"
-    return roles
-
-
 # -- building parts ----------------------------------------------------------
 
 
@@ -992,8 +746,8 @@ def _build_part(inst: _Instance, n: int, lx: _Lexer, notes: list[str],
     M = inst.matrix
     if not np.array_equal(M, np.eye(4)):
         V = V @ M[:3, :3].T + M[:3, 3]
-    stats = _PolyStats()
-    F = _triangulate(idx, V, stats)
+    stats = PolyStats()
+    F = triangulate(idx, V, stats)
     flip = (not f.get("ccw", True)) != (np.linalg.det(M[:3, :3]) < 0)
     if flip and len(F):
         F = F[:, [0, 2, 1]]
@@ -1104,7 +858,7 @@ def _apply_meta(meta: dict, meta_pos: int, raws: list[_RawPart], roles: list[str
         names[i] = e.get("name", names[i])
         if "pivot" in e:
             words = e["pivot"].split(",")
-            if len(words) != 3 or not all(_FLOAT.fullmatch(w) for w in words):
+            if len(words) != 3 or not all(FLOAT.fullmatch(w) for w in words):
                 raise lx.error(meta_pos, f"a pivot of 3 numbers x,y,z for part {d}", e["pivot"])
             pivot = np.array([float(w) for w in words])
             if not np.isfinite(pivot).all():
