@@ -1,0 +1,112 @@
+"""``paper``: exactly the paper's rule, nothing else.
+
+The influence region of feature point j (bound to skin vertex v_j) is the intersection of
+
+1. the edge-depth region of Noh et al., which the paper cites: the vertices at most
+   ``depth`` hops from v_j, counted breadth-first over the mesh edges
+   (:func:`workbench.geometry.regions.edge_depth`); the paper gives no value, so ``depth`` is
+   a parameter (default :data:`DEFAULT_DEPTH` hops; the study report shows its effect);
+2. the natural-neighbour region of the calibration stage: the vertices whose natural
+   neighbours, in the Delaunay tetrahedralisation of the feature points plus an enclosing
+   cage (the sites calibration uses, :mod:`workbench.prepare.calibrate`), include j.
+
+Inside it the weight is the raw Sibson coordinate of j, outside it zero: no smoothing of the
+borders, no renormalisation, no cell rule. Feature points that sit on one spot (song binds
+2.4 and 8.3 to one vertex; CANDIDE-3's closed lips put 8.1 and 8.2 on coincident vertices)
+make one site, as in calibration, and share its coordinate equally.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+from workbench.animation.rig import Rig
+from workbench.geometry import regions
+from workbench.geometry.cage import enclosing_cage
+from workbench.geometry.sibson import sibson_coordinates
+from workbench.methods.base import MethodParam, moving_columns, skin_points
+from workbench.model import FaceModel
+
+#: Default edge depth, hops (about 1 ES0 on generic-a, whose edges are ~5 mm).
+DEFAULT_DEPTH = 8
+#: Cage margin as a fraction of the bounding-box diagonal (as calibration and the rig use).
+CAGE_MARGIN = 0.25
+#: Feature points closer than this fraction of the face size are one site.
+COINCIDENT = 1e-9
+
+
+def feature_sites(model: FaceModel, fp_ids: tuple[str, ...]) -> tuple[np.ndarray, list[list[int]]]:
+    """The calibration-stage sites: every feature point, coincident ones merged.
+
+    Returns
+    -------
+    (sites, owners)
+        (M, 3) site positions, model units, and for each site the columns (indices into
+        ``fp_ids``) of the feature points on it.
+    """
+    P = np.array([model.position(k) for k in fp_ids]).reshape(-1, 3)
+    pairs = cKDTree(P).query_pairs(COINCIDENT * model.size, output_type="ndarray")
+    G = sp.coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(P),) * 2)
+    _, label = connected_components(G, directed=False)
+    owners = [np.flatnonzero(label == g).tolist() for g in range(label.max() + 1)]
+    return np.array([P[o[0]] for o in owners]), owners
+
+
+def calibration_coordinates(V: np.ndarray, sites: np.ndarray) -> sp.csc_matrix:
+    """(n, M + cage) raw Sibson coordinates of the vertices among the sites and a cage."""
+    cage = enclosing_cage(np.vstack([V, sites]), margin=CAGE_MARGIN)
+    return sp.csc_matrix(sibson_coordinates(np.vstack([sites, cage]), V))
+
+
+def paper_weights(model: FaceModel, base: Rig, depth: int = DEFAULT_DEPTH) -> sp.csr_matrix:
+    """(n_skin, K) weights of the paper's rule (see the module docstring).
+
+    Parameters
+    ----------
+    model
+        The neutral face.
+    base
+        Its rig (for the kinematics: which feature points move, column order).
+    depth
+        Edge depth, hops (inclusive: v_j itself is at 0 hops).
+    """
+    kin = base.kinematics
+    V, F = model.skin.vertices, model.skin.faces
+    n, K = len(V), len(kin.fp_ids)
+    sites, owners = feature_sites(model, kin.fp_ids)
+    site_of = {c: s for s, cols in enumerate(owners) for c in cols}
+    S = calibration_coordinates(V, sites)
+    moves = moving_columns(base)
+    cols = [(v, c) for v, cs in skin_points(model, base).items() for c in cs if moves[c]]
+    if not cols:
+        return sp.csr_matrix((n, K))
+    seeds = np.array([v for v, _ in cols])
+    hops = regions.edge_depth(F, n, seeds, max_depth=depth)
+    rows, idx, data = [], [], []
+    for (_, c), h in zip(cols, hops, strict=True):
+        s = site_of[c]
+        col = S[:, [s]]
+        keep = h[col.indices] <= depth  # natural neighbours of s within the edge depth
+        rows.append(col.indices[keep])
+        idx.append(np.full(int(keep.sum()), c))
+        data.append(col.data[keep] / len(owners[s]))
+    return sp.csr_matrix((np.concatenate(data), (np.concatenate(rows), np.concatenate(idx))),
+                         shape=(n, K))
+
+
+class Paper:
+    """The paper's rule: hop region ∩ natural-neighbour region, raw Sibson weights."""
+
+    name = "paper"
+    description = ("the paper's rule: edge depth in hops (BFS) ∩ calibration natural-neighbour "
+                   "region, weights = raw Sibson coordinates")
+    parameters = (MethodParam("depth", "int", DEFAULT_DEPTH,
+                              "edge depth of the region, hops from the feature point's vertex",
+                              minimum=0),)
+
+    def weights(self, model: FaceModel, base: Rig, depth: int = DEFAULT_DEPTH) -> sp.csr_matrix:
+        """See :func:`paper_weights`."""
+        return paper_weights(model, base, depth)
