@@ -25,6 +25,8 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
 
 from workbench.animation.rig import Rig, build_rig
 from workbench.errors import FeaturePointError, WorkbenchError
@@ -37,15 +39,19 @@ __all__ = [
     "MethodParam",
     "base_rig",
     "eye_separation",
+    "feature_sites",
     "moving_columns",
     "resolve_params",
     "rig_from_weights",
     "skin_points",
+    "weight_matrix",
 ]
 
 #: ES0 over the skin's bounding-box diagonal on the generic faces: stands in for ES0 where a
 #: model's points cannot measure it (Greta has no pupils), as the workbench rig does.
 ES_PER_SIZE = 0.165
+#: Feature points closer than this fraction of the face size make one site.
+COINCIDENT = 1e-9
 #: Parameter kinds a method may declare.
 PARAM_KINDS = ("float", "int", "str", "choice")
 
@@ -191,6 +197,34 @@ def skin_points(model: FaceModel, base: Rig) -> dict[int, list[int]]:
         if fp.bound and fp.part == skin:
             out.setdefault(int(fp.vertex), []).append(c)
     return out
+
+
+def feature_sites(model: FaceModel, fp_ids: tuple[str, ...]) -> tuple[np.ndarray, list[list[int]]]:
+    """Sites of feature points, those on one spot merged (as calibration merges them).
+
+    Returns
+    -------
+    (sites, owners)
+        (M, 3) site positions, model units, and for each site the columns (indices into
+        ``fp_ids``) of the feature points on it.
+    """
+    P = np.array([model.position(k) for k in fp_ids]).reshape(-1, 3)
+    pairs = cKDTree(P).query_pairs(COINCIDENT * model.size, output_type="ndarray")
+    G = sp.coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(P),) * 2)
+    _, label = connected_components(G, directed=False)
+    owners = [np.flatnonzero(label == g).tolist() for g in range(label.max() + 1)]
+    return np.array([P[o[0]] for o in owners]), owners
+
+
+def weight_matrix(n: int, K: int, columns: Mapping[int, tuple[np.ndarray, np.ndarray]]
+                  ) -> sp.csr_matrix:
+    """(n, K) CSR from ``{column: (rows, weights)}`` (absent columns are zero)."""
+    if not columns:
+        return sp.csr_matrix((n, K))
+    rows = np.concatenate([np.asarray(r, dtype=np.int64) for r, _ in columns.values()])
+    data = np.concatenate([np.asarray(w, dtype=np.float64) for _, w in columns.values()])
+    cols = np.concatenate([np.full(len(r), c) for c, (r, _) in columns.items()])
+    return sp.csr_matrix((data, (rows, cols)), shape=(n, K))
 
 
 def moving_columns(base: Rig) -> np.ndarray:

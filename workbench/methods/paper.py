@@ -20,39 +20,24 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
 
 from workbench.animation.rig import Rig
 from workbench.geometry import regions
 from workbench.geometry.cage import enclosing_cage
 from workbench.geometry.sibson import sibson_coordinates
-from workbench.methods.base import MethodParam, moving_columns, skin_points
+from workbench.methods.base import (
+    MethodParam,
+    feature_sites,
+    moving_columns,
+    skin_points,
+    weight_matrix,
+)
 from workbench.model import FaceModel
 
 #: Default edge depth, hops (about 1 ES0 on generic-a, whose edges are ~5 mm).
 DEFAULT_DEPTH = 8
 #: Cage margin as a fraction of the bounding-box diagonal (as calibration and the rig use).
 CAGE_MARGIN = 0.25
-#: Feature points closer than this fraction of the face size are one site.
-COINCIDENT = 1e-9
-
-
-def feature_sites(model: FaceModel, fp_ids: tuple[str, ...]) -> tuple[np.ndarray, list[list[int]]]:
-    """The calibration-stage sites: every feature point, coincident ones merged.
-
-    Returns
-    -------
-    (sites, owners)
-        (M, 3) site positions, model units, and for each site the columns (indices into
-        ``fp_ids``) of the feature points on it.
-    """
-    P = np.array([model.position(k) for k in fp_ids]).reshape(-1, 3)
-    pairs = cKDTree(P).query_pairs(COINCIDENT * model.size, output_type="ndarray")
-    G = sp.coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(P),) * 2)
-    _, label = connected_components(G, directed=False)
-    owners = [np.flatnonzero(label == g).tolist() for g in range(label.max() + 1)]
-    return np.array([P[o[0]] for o in owners]), owners
 
 
 def calibration_coordinates(V: np.ndarray, sites: np.ndarray) -> sp.csc_matrix:
@@ -82,19 +67,15 @@ def paper_weights(model: FaceModel, base: Rig, depth: int = DEFAULT_DEPTH) -> sp
     moves = moving_columns(base)
     cols = [(v, c) for v, cs in skin_points(model, base).items() for c in cs if moves[c]]
     if not cols:
-        return sp.csr_matrix((n, K))
-    seeds = np.array([v for v, _ in cols])
-    hops = regions.edge_depth(F, n, seeds, max_depth=depth)
-    rows, idx, data = [], [], []
+        return weight_matrix(n, K, {})
+    hops = regions.edge_depth(F, n, np.array([v for v, _ in cols]), max_depth=depth)
+    columns = {}
     for (_, c), h in zip(cols, hops, strict=True):
         s = site_of[c]
         col = S[:, [s]]
         keep = h[col.indices] <= depth  # natural neighbours of s within the edge depth
-        rows.append(col.indices[keep])
-        idx.append(np.full(int(keep.sum()), c))
-        data.append(col.data[keep] / len(owners[s]))
-    return sp.csr_matrix((np.concatenate(data), (np.concatenate(rows), np.concatenate(idx))),
-                         shape=(n, K))
+        columns[c] = (col.indices[keep], col.data[keep] / len(owners[s]))
+    return weight_matrix(n, K, columns)
 
 
 class Paper:
