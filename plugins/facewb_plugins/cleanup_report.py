@@ -14,6 +14,7 @@ from workbench.model import FaceModel
 from workbench.prepare.cleanup import OPENING_FEATURE_POINTS, STEPS, clean
 from workbench.view.meshes import part_to_polydata
 from workbench.view.plugin import Label, Layer, LayerMesh, Param
+from workbench.view.toolkit import Session, accessory_meshes
 
 #: Integer codes of a categorical field: 0 is the skin, 1..MAX_CODE the highlighted elements
 #: (the renderer has ten category colours).
@@ -197,7 +198,7 @@ class CleanupReport:
               "re-bound points; 'both'", choices=("loops", "changes", "both")),
     )
 
-    def compute(self, session, close_holes: bool = False, max_hole_edges: int = 30,
+    def compute(self, session: Session, close_holes: bool = False, max_hole_edges: int = 30,
                 show: str = "both") -> Layer:
         """The clean-up layer of ``session.model`` (see the class docstring).
 
@@ -243,8 +244,7 @@ class CleanupReport:
         skin = _tagged(part_to_polydata(cleaned.skin), 0, "skin")
         meshes = [lm(skin)]
         meshes[0].show_scalar_bar = True
-        meshes += [LayerMesh(part_to_polydata(p), color=ACCESSORY_COLOR if p.color is None
-                             else p.color) for p in cleaned.parts.values() if p.role != "skin"]
+        meshes += accessory_meshes(cleaned, color=ACCESSORY_COLOR)
         radius = TUBE_RADIUS * model.size
         V = cleaned.skin.vertices
         for lp, code in zip(loops, loop_codes, strict=True):

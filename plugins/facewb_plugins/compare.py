@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from workbench.animation.fap import FIRST_LOW_LEVEL, FapFrame
@@ -12,7 +10,8 @@ from workbench.geometry import topology
 from workbench.model import FaceModel, fp_sort_key
 from workbench.mpeg4 import FAPU_DIVISOR
 from workbench.view.meshes import part_to_polydata
-from workbench.view.plugin import Label, Layer, LayerMesh, Param, PluginParamError, fap_request
+from workbench.view.plugin import Label, Layer, LayerMesh, Param, PluginParamError
+from workbench.view.toolkit import Session, accessory_meshes, fap_request
 
 #: Colour of the parts other than the skin (eyes, teeth, tongue): neutral.
 ACCESSORY_COLOR = (0.95, 0.95, 0.95)
@@ -122,7 +121,7 @@ class CompareModels:
     #: docs/make_gallery.py: the gallery picture needs two models
     gallery = {"model": ("generic-a", "generic-b"), "params": {}, "view": "front"}
 
-    def compute(self, session: Any, fap: int | str = 3, value: float = 512.0,
+    def compute(self, session: Session, fap: int | str = 3, value: float = 512.0,
                 use_session_frame: bool = False, units: str = "fapu", fapu: str = "auto",
                 cmap: str = "Reds") -> Layer:
         """The comparison layer (see the class docstring)."""
@@ -210,12 +209,10 @@ class CompareModels:
             skin.point_data["displacement"] = fd
             meshes.append(LayerMesh(skin, scalars="displacement", cmap=cmap, clim=clim,
                                     show_scalar_bar=k == 1, scalar_bar_title=bar, viewport=k))
-            for part in p.parts.values():
-                if part.role == "skin":
-                    continue
-                color = ACCESSORY_COLOR if part.color is None else part.color
-                meshes.append(LayerMesh(part_to_polydata(part, s * part.vertices + t),
-                                        color=color, viewport=k))
+            for lm in accessory_meshes(m, {q.name: s * q.vertices + t for q in p.parts.values()},
+                                       color=ACCESSORY_COLOR):
+                lm.viewport = k
+                meshes.append(lm)
             col = f"motion {'AB'[k]} ({fapu})"
             here = [r for r in shown if r[col] is not None]
             if here:

@@ -2,18 +2,22 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 import pyvista as pv
 
 from workbench import mpeg4
-from workbench.model import FaceModel
+from workbench.animation.motion import Kinematics
+from workbench.mpeg4 import Fap
 from workbench.view.meshes import part_to_polydata
-from workbench.view.plugin import Label, Layer, LayerMesh, Param, PluginParamError, fap_request
+from workbench.view.plugin import Label, Layer, LayerMesh, Param, PluginParamError
+from workbench.view.toolkit import (
+    Session,
+    accessory_meshes,
+    fap_request,
+    outward_normals,
+    unit_name,
+)
 
-_NEUTRAL = {"eyeball_l": (0.97, 0.97, 0.95), "eyeball_r": (0.97, 0.97, 0.95),
-            "teeth_upper": (0.96, 0.94, 0.86), "teeth_lower": (0.96, 0.94, 0.86)}
 #: Default arrow spacing as a fraction of the face size (bounding-box diagonal).
 ARROW_SPACING = 0.035
 #: Default length of the longest arrow as a fraction of the face size: true-length arrows
@@ -24,14 +28,6 @@ ARROW_LENGTH = 0.05
 ARROW_LIFT = 0.006
 #: A vertex "moves" when it moves by more than this fraction of the face size.
 MOVE_TOLERANCE = 1e-9
-
-
-def unit_name(model: FaceModel, short: bool = False) -> str:
-    """The model's length unit for labels (``"model units"``, or ``"units"`` for a
-    colour-bar title, when unknown)."""
-    if model.units not in ("", "unknown"):
-        return model.units
-    return "units" if short else "model units"
 
 
 def thin_points(points: np.ndarray, values: np.ndarray, spacing: float) -> np.ndarray:
@@ -60,17 +56,6 @@ def thin_points(points: np.ndarray, values: np.ndarray, spacing: float) -> np.nd
     first = np.ones(len(order), dtype=bool)
     first[1:] = (k[1:] != k[:-1]).any(axis=1)
     return np.sort(order[first])
-
-
-def outward_normals(mesh: pv.PolyData) -> np.ndarray:
-    """(n, 3) unit vertex normals of a surface, flipped if needed to point away from its centre."""
-    N = np.asarray(mesh.compute_normals(cell_normals=False, point_normals=True,
-                                        split_vertices=False, auto_orient_normals=False,
-                                        consistent_normals=False).point_data["Normals"])
-    P = np.asarray(mesh.points)
-    if float(np.einsum("ij,ij->", N, P - P.mean(axis=0))) < 0:
-        N = -N
-    return N
 
 
 class FapDisplacement:
@@ -124,7 +109,7 @@ class FapDisplacement:
         Param("cmap", "cmap", "Reds", "colour map of the displacement magnitude"),
     )
 
-    def compute(self, session: Any, fap: int | str = 3, value: float = 512.0,
+    def compute(self, session: Session, fap: int | str = 3, value: float = 512.0,
                 use_session_frame: bool = False, spacing: float | None = None,
                 arrow_scale: float | None = None, cmap: str = "Reds") -> Layer:
         """The displacement layer (see the class docstring)."""
@@ -160,9 +145,7 @@ class FapDisplacement:
         field = LayerMesh(mesh, scalars="magnitude", cmap=cmap,
                           clim=(0.0, top if top > tol else 1.0),
                           scalar_bar_title=f"displacement ({unit_name(model, short=True)})")
-        others = [LayerMesh(part_to_polydata(p, posed_model.part(p.name).vertices),
-                            color=_NEUTRAL.get(p.role, (0.78, 0.78, 0.78)))
-                  for p in model.parts.values() if p.role != "skin"]
+        others = accessory_meshes(model, {p.name: p.vertices for p in posed_model.parts.values()})
 
         moved = np.flatnonzero(mag > tol)
         keep = moved[thin_points(P[moved], mag[moved], spacing)]
@@ -221,7 +204,7 @@ class FapDisplacement:
         return Layer(f"Displacement: {what}", meshes, labels, table=table, notes=notes)
 
     @staticmethod
-    def _fapu_of(kin: Any, values: np.ndarray, fp_id: str, f: Any) -> str | None:
+    def _fapu_of(kin: Kinematics, values: np.ndarray, fp_id: str, f: Fap | None) -> str | None:
         """The distance FAPU a feature point's displacement is expressed in.
 
         One FAP: its unit when it is a distance unit. A frame: the unit of the

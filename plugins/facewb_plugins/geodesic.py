@@ -2,19 +2,23 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 import pyvista as pv
 
 from workbench.errors import WorkbenchError
 from workbench.geometry import regions, topology
-from workbench.model import FaceModel
 from workbench.view.meshes import part_to_polydata
 from workbench.view.plugin import Label, Layer, LayerMesh, Param, PluginParamError
+from workbench.view.toolkit import (
+    Session,
+    accessory_meshes,
+    feature_point_arg,
+    local_hops,
+    outward_normals,
+    skin_vertex,
+    unit_name,
+)
 
-_NEUTRAL = {"eyeball_l": (0.97, 0.97, 0.95), "eyeball_r": (0.97, 0.97, 0.95),
-            "teeth_upper": (0.96, 0.94, 0.86), "teeth_lower": (0.96, 0.94, 0.86)}
 #: Iso-lines per region radius (the field is drawn up to twice the radius).
 ISO_PER_RADIUS = 4
 #: Lines are lifted this far (fraction of the face size) off the surface along its
@@ -22,14 +26,6 @@ ISO_PER_RADIUS = 4
 LINE_LIFT = 0.002
 REGION_COLOUR = (0.0, 0.0, 0.0)
 RIG_COLOUR = (0.9, 0.1, 0.6)
-
-
-def unit_name(model: FaceModel, short: bool = False) -> str:
-    """The model's length unit for labels (``"model units"``, or ``"units"`` for a
-    colour-bar title, when unknown)."""
-    if model.units not in ("", "unknown"):
-        return model.units
-    return "units" if short else "model units"
 
 
 def geodesic_field(V: np.ndarray, F: np.ndarray, source: int, method: str) -> np.ndarray:
@@ -74,15 +70,6 @@ def hop_field(F: np.ndarray, n: int, source: int) -> np.ndarray:
     return regions.edge_depth(F, n, source)[0]
 
 
-def local_hops(V: np.ndarray, F: np.ndarray, v: int, distance: float) -> int:
-    """``distance`` (model units) in hops at vertex ``v``: divided by the mean edge length
-    of the vertices within ``distance`` of it (the rig's conversion), at least one hop."""
-    edge = regions.vertex_edge_length(V, F)
-    near = edge[(np.linalg.norm(V - V[v], axis=1) <= distance) & (edge > 0)]
-    ell = float(near.mean()) if len(near) else float(edge[edge > 0].mean())
-    return max(1, round(distance / ell))
-
-
 def lifted_contours(mesh: pv.PolyData, scalars: np.ndarray, levels: np.ndarray, lift: float
                     ) -> pv.PolyData:
     """Iso-lines of a vertex field, moved ``lift`` model units off the surface along its normal.
@@ -93,27 +80,11 @@ def lifted_contours(mesh: pv.PolyData, scalars: np.ndarray, levels: np.ndarray, 
     s = np.asarray(scalars, dtype=np.float64)
     top = float(np.max(levels)) if len(levels) else 0.0
     m.point_data["f"] = np.where(np.isfinite(s), s, 2.0 * abs(top) + 1.0)
-    normals = m.compute_normals(cell_normals=False, split_vertices=False,
-                                auto_orient_normals=False, consistent_normals=False)
-    N = np.asarray(normals.point_data["Normals"])
-    P = np.asarray(m.points)
-    if float(np.einsum("ij,ij->", N, P - P.mean(axis=0))) < 0:
-        N = -N  # outward, so that lines sit in front of the skin
-    m.point_data["n"] = N
+    m.point_data["n"] = outward_normals(m)  # so that lines sit in front of the skin
     lines = m.contour(isosurfaces=list(map(float, levels)), scalars="f")
     if lines.n_points:
         lines.points = np.asarray(lines.points) + lift * np.asarray(lines.point_data["n"])
     return lines
-
-
-def _skin_vertex(model: FaceModel, fp: str) -> int:
-    if fp not in model.feature_points:
-        raise PluginParamError(f"parameter fp: model {model.name!r} has no feature point {fp}")
-    p = model.feature_points[fp]
-    if not p.bound or p.part != model.skin.name:
-        where = "a free point" if not p.bound else f"on part {p.part!r}"
-        raise PluginParamError(f"parameter fp: feature point {fp} is {where}, not on the skin")
-    return int(p.vertex)
 
 
 class GeodesicRegions:
@@ -168,12 +139,13 @@ class GeodesicRegions:
         Param("cmap", "cmap", "viridis", "colour map of the distance field"),
     )
 
-    def compute(self, session: Any, fp: str = "2.2", field: str = "geodesic",
+    def compute(self, session: Session, fp: str | None = None, field: str = "geodesic",
                 method: str = "heat", radius: float | None = None, depth: int | None = None,
                 cmap: str = "viridis") -> Layer:
         """The distance field, its iso-lines and the region borders (see the class docstring)."""
         model = session.model
-        v = _skin_vertex(model, fp)
+        fp = feature_point_arg(session, fp)
+        v = skin_vertex(model, fp)
         rig = session.rig()
         skin = model.skin
         V, F = skin.vertices, skin.faces
@@ -228,8 +200,7 @@ class GeodesicRegions:
             if contour.n_points:  # no line: the level is beyond the mesh, or no rig region
                 meshes.append(LayerMesh(contour, color=colour, line_width=width,
                                         show_scalar_bar=False, smooth_shading=False))
-        meshes += [LayerMesh(part_to_polydata(p), color=_NEUTRAL.get(p.role, (0.78, 0.78, 0.78)))
-                   for p in model.parts.values() if p.role != "skin"]
+        meshes += accessory_meshes(model)
 
         n_rig = int(rig_region.sum())
         table = []

@@ -2,18 +2,22 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 import pyvista as pv
 import scipy.sparse as sp
 
-from workbench.errors import WorkbenchError
 from workbench.geometry import regions
-from workbench.geometry.sibson import sibson_coordinates
-from workbench.model import FaceModel
-from workbench.view.meshes import part_to_polydata
 from workbench.view.plugin import Label, Layer, LayerMesh, Param, PluginParamError
+from workbench.view.toolkit import (
+    Session,
+    accessory_meshes,
+    feature_point_arg,
+    local_hops,
+    rig_sibson,
+    site_index,
+    skin_vertex,
+    unit_name,
+)
 
 #: Categories of the "point" mode (integer field -> legend label).
 OUTSIDE, EDGE_ONLY, NATURAL_ONLY, BOTH_CUT, INFLUENCE = range(5)
@@ -26,15 +30,6 @@ POINT_CATEGORIES = {
 }
 #: Colour classes of the "partition" mode: 0 is the skin no feature point moves.
 PARTITION_COLOURS = 9
-
-_NEUTRAL = {"eyeball_l": (0.97, 0.97, 0.95), "eyeball_r": (0.97, 0.97, 0.95),
-            "teeth_upper": (0.96, 0.94, 0.86), "teeth_lower": (0.96, 0.94, 0.86)}
-
-
-def unit_name(model: FaceModel) -> str:
-    """The model's length unit for labels (``"model units"`` when unknown)."""
-    return model.units if model.units not in ("", "unknown") else "model units"
-
 
 def vertex_cells(V: np.ndarray, F: np.ndarray) -> tuple[pv.PolyData, np.ndarray]:
     """The mesh cut into one cell per vertex corner, for drawing per-vertex categories.
@@ -76,28 +71,6 @@ def vertex_cells(V: np.ndarray, F: np.ndarray) -> tuple[pv.PolyData, np.ndarray]
     ])
     cells = np.hstack([np.full((len(quads), 1), 4, dtype=np.int64), quads]).ravel()
     return pv.PolyData(points, cells), np.concatenate([a, b, c])
-
-
-def skin_feature_vertex(model: FaceModel, fp: str) -> int:
-    """The skin vertex a feature point is bound to; PluginParamError when there is none."""
-    if fp not in model.feature_points:
-        raise PluginParamError(f"parameter fp: model {model.name!r} has no feature point {fp}")
-    p = model.feature_points[fp]
-    if not p.bound or p.part != model.skin.name:
-        where = "a free point" if not p.bound else f"on part {p.part!r}"
-        raise PluginParamError(
-            f"parameter fp: feature point {fp} is {where}, not on the skin: it has no "
-            f"influence region (it moves rigidly or not at all)")
-    return int(p.vertex)
-
-
-def hops_for(V: np.ndarray, F: np.ndarray, v: int, distance: float) -> int:
-    """A distance in model units as hops at vertex ``v``: ``distance`` over the mean
-    edge length of the vertices within ``distance`` of it (at least one hop)."""
-    edge = regions.vertex_edge_length(V, F)
-    near = edge[(np.linalg.norm(V - V[v], axis=1) <= distance) & (edge > 0)]
-    ell = float(near.mean()) if len(near) else float(edge[edge > 0].mean())
-    return max(1, round(distance / ell))
 
 
 def surface_distance(V: np.ndarray, F: np.ndarray, v: int, metric: str, limit: float
@@ -144,13 +117,6 @@ def greedy_colouring(adjacency: sp.spmatrix, colours: int) -> np.ndarray:
         c = next(i for i in range(len(used) + 1) if i not in used)
         colour[k] = c % colours
     return colour
-
-
-def accessory_meshes(model: FaceModel) -> list[LayerMesh]:
-    """The non-skin parts in neutral white / grey, so the face reads as a face."""
-    return [LayerMesh(part_to_polydata(p), color=_NEUTRAL.get(p.role, (0.78, 0.78, 0.78)),
-                      show_scalar_bar=False)
-            for p in model.parts.values() if p.role != "skin"]
 
 
 class InfluenceRegions:
@@ -212,17 +178,17 @@ class InfluenceRegions:
               choices=("point", "partition")),
     )
 
-    def compute(self, session: Any, fp: str = "2.2", depth: float | None = None,
+    def compute(self, session: Session, fp: str | None = None, depth: float | None = None,
                 mode: str = "point") -> Layer:
         """The regions as a :class:`~workbench.view.plugin.Layer` (see the class docstring)."""
         if mode == "partition":
             return self._partition(session)
-        return self._point(session, fp, depth)
+        return self._point(session, feature_point_arg(session, fp), depth)
 
     # -- one feature point ---------------------------------------------------
-    def _point(self, session: Any, fp: str, depth: float | None) -> Layer:
+    def _point(self, session: Session, fp: str, depth: float | None) -> Layer:
         model = session.model
-        v = skin_feature_vertex(model, fp)
+        v = skin_vertex(model, fp)
         rig = session.rig()
         skin = model.skin
         V, F = skin.vertices, skin.faces
@@ -233,21 +199,15 @@ class InfluenceRegions:
             if moving:
                 depth = rig.extents[fp][0]
             else:
-                depth = hops_for(V, F, v, rig.depth) if metric == "hops" else rig.depth
+                depth = local_hops(V, F, v, rig.depth) if metric == "hops" else rig.depth
         depth = float(depth)
         if not np.isfinite(depth) or depth <= 0:
             raise PluginParamError(f"parameter depth: must be a positive distance, got {depth}")
 
         h = surface_distance(V, F, v, metric, depth)
         edge_region = h < depth
-        sites = rig.sites
-        if sites is None:
-            raise WorkbenchError(f"model {model.name!r}: the rig has no Sibson sites")
-        # The rig keeps its sites but not the raw Sibson matrix (only the masked W).
-        j = int(np.argmin(np.linalg.norm(sites - V[v], axis=1)))
-        if np.linalg.norm(sites[j] - V[v]) > 1e-9 * model.size:
-            raise WorkbenchError(f"feature point {fp}: no rig site at its vertex {v}")
-        natural = regions.natural_neighbour_region(sibson_coordinates(sites, V), j)
+        j = site_index(rig, fp)
+        natural = regions.natural_neighbour_region(rig_sibson(rig), j)
         influence = rig.region(fp) if moving else np.zeros(len(V), dtype=bool)
 
         category = edge_region.astype(np.int64) + 2 * natural.astype(np.int64)
@@ -270,7 +230,7 @@ class InfluenceRegions:
         notes = [
             f"edge depth: h < {depth_text} ({metric} metric of the rig), "
             f"{int(edge_region.sum())} vertices",
-            f"natural neighbours of site {j} ({len(sites)} sites incl. the cage): "
+            f"natural neighbours of site {j} ({len(rig.sites)} sites incl. the cage): "
             f"{int(natural.sum())} vertices",
             f"influence region used by the rig: {int(influence.sum())} vertices",
         ]
@@ -284,7 +244,7 @@ class InfluenceRegions:
         return Layer(title, [lm, *accessory_meshes(model)], [label], table=table, notes=notes)
 
     # -- all feature points ----------------------------------------------------
-    def _partition(self, session: Any) -> Layer:
+    def _partition(self, session: Session) -> Layer:
         model = session.model
         rig = session.rig()
         skin = model.skin

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from workbench.geometry.sibson import sibson_coordinates
-from workbench.view.meshes import part_to_polydata, skin_mesh
-from workbench.view.plugin import Label, Layer, LayerMesh, Param, PluginParamError
+from workbench.view.meshes import skin_mesh
+from workbench.view.plugin import Label, Layer, LayerMesh, Param
+from workbench.view.toolkit import Session, accessory_meshes, feature_point_arg, rig_sibson
 
 
 class SibsonWeights:
@@ -34,22 +34,19 @@ class SibsonWeights:
     #: lips; a cheek point shows the shape of a region and its smooth border
     gallery = {"model": "generic-b", "params": {"fp": "5.1"}, "view": "three-quarter"}
 
-    def compute(self, session, fp: str | None = "2.2", field: str = "point",
+    def compute(self, session: Session, fp: str | None = None, field: str = "point",
                 cmap: str = "magma_r") -> Layer:
         model = session.model
-        if fp is None and field == "point":
-            raise PluginParamError("parameter fp: no feature point given and none selected")
         mesh = skin_mesh(model)
-        others = [LayerMesh(part_to_polydata(p), color=p.color or (0.95, 0.95, 0.95))
-                  for p in model.parts.values() if p.role != "skin"]
+        others = accessory_meshes(model, color=(0.95, 0.95, 0.95))
         if field == "sum":
-            sites = session.rig().sites
-            total = np.asarray(sibson_coordinates(sites, model.skin.vertices).sum(axis=1)).ravel()
+            total = np.asarray(rig_sibson(session.rig()).sum(axis=1)).ravel()
             mesh.point_data["sum of weights"] = total
             notes = [f"sum of Sibson coordinates: min {total.min():.15f}, max {total.max():.15f}"]
             lm = LayerMesh(mesh, scalars="sum of weights", cmap=cmap, clim=(0.99, 1.01))
             return Layer("Sibson coordinates: sum over all sites (should be 1)",
                          [lm, *others], notes=notes)
+        fp = feature_point_arg(session, fp)
         w = session.rig().weights(fp)
         mesh.point_data[f"weight of {fp}"] = w
         lm = LayerMesh(mesh, scalars=f"weight of {fp}", cmap=cmap, clim=(0.0, 1.0))

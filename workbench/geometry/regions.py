@@ -349,6 +349,43 @@ def vertex_edge_length(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     return np.divide(total, count, out=np.zeros(len(V)), where=count > 0)
 
 
+def local_edge_length(
+    V: np.ndarray, F: np.ndarray, vertices: Sequence[int] | np.ndarray, radius: float
+) -> np.ndarray:
+    """Mean edge length around vertices: of the vertices within ``radius`` of each.
+
+    The scale that turns a distance into hops where the meshing is finer or
+    coarser (``hops = max(1, round(distance / local_edge_length))``, the rule of
+    the ``metric="hops"`` rig). Isolated vertices are left out; where none is
+    near, the mean over the whole mesh is used.
+
+    Parameters
+    ----------
+    V, F
+        (n, 3) vertices (model units) and (m, 3) triangles.
+    vertices
+        (k,) indices of the centres.
+    radius
+        Radius of the neighbourhood, model units (Euclidean, inclusive).
+
+    Returns
+    -------
+    numpy.ndarray
+        (k,) float64, model units.
+    """
+    from scipy.spatial import cKDTree
+
+    V = np.asarray(V, dtype=np.float64)
+    edge = vertex_edge_length(V, F)
+    fallback = float(edge[edge > 0].mean())
+    tree = cKDTree(V)
+    out = np.empty(len(vertices))
+    for k, v in enumerate(np.asarray(vertices, dtype=np.int64)):
+        e = edge[tree.query_ball_point(V[v], radius)]
+        out[k] = float(e[e > 0].mean()) if (e > 0).any() else fallback
+    return out
+
+
 def mean_edge_length(V: np.ndarray, F: np.ndarray) -> float:
     """Mean length of the unique edges of a mesh, model units."""
     V = np.asarray(V, dtype=np.float64)
