@@ -29,6 +29,7 @@ _EXPORTS = {
     "clean": "workbench.prepare.cleanup",
     "read_fap": "workbench.animation.fapfile",
     "write_fap": "workbench.animation.fapfile",
+    "say": "workbench.speech.say",
 }
 
 __all__ = sorted(_EXPORTS)
