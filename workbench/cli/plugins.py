@@ -28,9 +28,9 @@ from workbench.errors import WorkbenchError
 @app.command()
 def plugins(as_json: JsonOpt = False) -> None:
     """List the workbench plugins (entry-point group facewb.plugins) and their parameters."""
-    from workbench.view.plugin import available
+    from workbench.view.plugin import catalogue
 
-    items = available()
+    items = catalogue()  # from the plugins' manifests: imports no plugin that has one
     if as_json:
         print_json(
             [

@@ -32,14 +32,30 @@ Discovery
 :func:`load_plugin` imports one plugin when it is first used and returns an
 instance. A plugin that fails to import, or does not satisfy the contract,
 is reported by name with its error (:class:`PluginLoadError`) and never
-breaks the others; :func:`available` lists every plugin with its load status.
+breaks the others; :func:`available` imports and lists every plugin with its
+load status.
+
+Manifests
+---------
+What a list of plugins shows (name, title, description, parameters) can be
+read without importing any plugin, npe2-style: a package declares a JSON
+manifest in the entry-point group :data:`MANIFEST_GROUP`
+(``facewb_plugins = "facewb_plugins:manifest.json"``: the package, then the
+resource inside it), listing a :class:`PluginInfo` per plugin
+(:func:`manifest_entry` writes one). :func:`catalogue` lists every declared
+plugin from the manifests, importing only the plugins no manifest describes;
+``facewb plugins`` and the web app's plugin list use it, and a plugin module is
+imported when the plugin is first run.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import importlib.util
+import json
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib import metadata
+from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -53,6 +69,8 @@ if TYPE_CHECKING:  # pragma: no cover
 
 #: The entry-point group every workbench plugin registers in.
 PLUGIN_GROUP = "facewb.plugins"
+#: The entry-point group naming plugin manifests (``"package:resource.json"``).
+MANIFEST_GROUP = "facewb.manifests"
 
 #: Parameter kinds and what values they take.
 PARAM_KINDS = ("fp", "fap", "float", "int", "bool", "str", "choice", "cmap", "file")
@@ -165,6 +183,14 @@ class Param:
             if str(value) not in matplotlib.colormaps:
                 raise PluginParamError(f"parameter {self.name}: unknown colour map {value!r}")
         return value
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> Param:
+        """The parameter :meth:`as_dict` wrote (a manifest entry)."""
+        choices = d.get("choices")
+        return cls(d["name"], d["kind"], d.get("default"), d.get("description", ""),
+                   d.get("minimum"), d.get("maximum"),
+                   None if choices is None else tuple(choices))
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -346,6 +372,114 @@ def available() -> list[tuple[PluginEntry, Plugin | None, str | None]]:
     for entry in discover().values():
         try:
             out.append((entry, load_plugin(entry.name), None))
+        except PluginLoadError as exc:
+            out.append((entry, None, str(exc)))
+    return out
+
+
+# -- manifests ------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class PluginInfo:
+    """What a plugin list shows of a plugin: its metadata without its code.
+
+    Read from a manifest (:func:`read_manifests`) or, for a plugin no manifest
+    describes, from the imported plugin (:meth:`of`).
+    """
+
+    name: str
+    title: str
+    description: str
+    parameters: tuple[Param, ...]
+
+    @classmethod
+    def of(cls, plugin: Plugin) -> PluginInfo:
+        return cls(plugin.name, plugin.title, plugin.description, tuple(plugin.parameters))
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> PluginInfo:
+        return cls(d["name"], d["title"], d["description"],
+                   tuple(Param.from_dict(p) for p in d.get("parameters", ())))
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "title": self.title, "description": self.description,
+                "parameters": [p.as_dict() for p in self.parameters]}
+
+
+def manifest_entry(plugin: Plugin) -> dict[str, Any]:
+    """The manifest entry of a plugin (JSON-ready), as :func:`read_manifests` reads it."""
+    return PluginInfo.of(plugin).as_dict()
+
+
+def manifest_json(plugins: Iterable[Plugin]) -> str:
+    """A whole manifest for ``plugins``, as the text of its JSON file."""
+    return json.dumps({"plugins": [manifest_entry(p) for p in plugins]}, indent=2) + "\n"
+
+
+def _resource_path(value: str) -> Path:
+    """``"package:resource"`` -> the file, found without importing the package."""
+    package, sep, resource = value.partition(":")
+    if not sep or not package or not resource:
+        raise PluginLoadError(f"manifest {value!r}: expected 'package:resource.json'")
+    # find_spec imports nothing for a top-level package (for a subpackage, only its
+    # parent packages: a plugin module is never imported to read its manifest)
+    try:
+        spec = importlib.util.find_spec(package)
+    except (ImportError, ValueError) as exc:
+        raise PluginLoadError(f"manifest {value!r}: {exc}") from None
+    if spec is None:
+        raise PluginLoadError(f"manifest {value!r}: no package {package!r}")
+    if spec.submodule_search_locations:
+        folder = Path(next(iter(spec.submodule_search_locations)))
+    elif spec.origin:
+        folder = Path(spec.origin).parent
+    else:
+        raise PluginLoadError(f"manifest {value!r}: package {package!r} has no folder")
+    return folder / resource
+
+
+def read_manifests() -> tuple[dict[str, PluginInfo], list[str]]:
+    """Plugin metadata from every declared manifest, importing no plugin.
+
+    Returns
+    -------
+    (infos, errors)
+        :class:`PluginInfo` by plugin name, and one message per manifest that
+        could not be read (missing, not JSON, malformed entry), naming it.
+    """
+    infos: dict[str, PluginInfo] = {}
+    errors: list[str] = []
+    for ep in metadata.entry_points(group=MANIFEST_GROUP):
+        try:
+            path = _resource_path(ep.value)
+            data = json.loads(path.read_text(encoding="utf-8"))
+            for d in data["plugins"]:
+                info = PluginInfo.from_dict(d)
+                infos[info.name] = info
+        except PluginLoadError as exc:
+            errors.append(str(exc))
+        except (OSError, ValueError, KeyError, TypeError, WorkbenchError) as exc:
+            errors.append(f"manifest {ep.name!r} ({ep.value}) could not be read: "
+                          f"{type(exc).__name__}: {exc}")
+    return infos, errors
+
+
+def catalogue() -> list[tuple[PluginEntry, PluginInfo | None, str | None]]:
+    """Every declared plugin with its metadata, or ``None`` and the load error.
+
+    Plugins a manifest describes are not imported; the others (a third-party
+    package without a manifest) are imported to read their metadata, as
+    :func:`available` does.
+    """
+    infos, _ = read_manifests()
+    out: list[tuple[PluginEntry, PluginInfo | None, str | None]] = []
+    for entry in discover().values():
+        if entry.name in infos:
+            out.append((entry, infos[entry.name], None))
+            continue
+        try:
+            out.append((entry, PluginInfo.of(load_plugin(entry.name)), None))
         except PluginLoadError as exc:
             out.append((entry, None, str(exc)))
     return out
