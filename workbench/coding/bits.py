@@ -211,6 +211,10 @@ class BitWriter:
         return self.buf[: self.pos]
 
 
+#: bytes 0/1 -> ASCII "0"/"1" (BitReader parses fields with int(text, 2)).
+_ASCII = bytes.maketrans(b"\x00\x01", b"01")
+
+
 class BitReader:
     """Reads fixed-length fields from logical bits ``bits[pos:end]``.
 
@@ -218,16 +222,14 @@ class BitReader:
     """
 
     def __init__(self, bits: np.ndarray, pos: int = 0, end: int | None = None) -> None:
-        self.bits = bits
-        self.pos = pos
         self.end = len(bits) if end is None else end
+        self.text = np.asarray(bits[: self.end], dtype=np.uint8).tobytes().translate(_ASCII)
+        self.pos = pos
 
     def get(self, nbits: int) -> int:
         """The next ``nbits`` as an unsigned integer, most significant first."""
         if self.pos + nbits > self.end:
             raise EOFError
-        v = 0
-        for b in self.bits[self.pos: self.pos + nbits]:
-            v = (v << 1) | int(b)
+        v = int(self.text[self.pos: self.pos + nbits], 2) if nbits else 0
         self.pos += nbits
         return v

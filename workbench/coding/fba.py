@@ -411,17 +411,20 @@ def read_intra_header(r: BitReader) -> tuple[IntraHeader, int]:
         time_code = (hh, mm, ss)
     skip = read_skip(r)
     q = r.get(5)
-    sent = np.zeros(69, dtype=bool)
+    sent_list = [False] * 69
     types = []
     for g, members in enumerate(tables.groups()):
         _marker(r, f"FAP group {g + 1}")
         t = r.get(2)
         types.append(t)
         if t in (MASK_HOLD, MASK_INTERPOLATE):
-            for k in members:
-                sent[k] = bool(r.get(1))
+            for k, bit in zip(members, format(r.get(len(members)), f"0{len(members)}b"),
+                              strict=True):
+                sent_list[k] = bit == "1"
         elif t == MASK_ALL:
-            sent[list(members)] = True
+            for k in members:
+                sent_list[k] = True
+    sent = np.array(sent_list)
     gender = r.get(1)
     if r.get(1):
         raise SyntaxFault("coding_type 0 (predictive; DCT segment coding is not supported)",
@@ -431,14 +434,14 @@ def read_intra_header(r: BitReader) -> tuple[IntraHeader, int]:
     for kind, flag in zip(RANGE_KINDS, flags, strict=True):
         if not flag:
             continue
-        v = np.zeros(69, dtype=np.int64)
+        v = [0] * 69
         for gi, members in enumerate(tables.groups()[1:], start=2):
             for j, k in enumerate(members):
                 if j % 4 == 0:
                     _marker(r, f"{kind} ranges of group {gi}")
-                if sent[k]:
+                if sent_list[k]:
                     v[k] = _get_range(r)
-        ranges[kind] = v
+        ranges[kind] = np.array(v, dtype=np.int64)
     h = IntraHeader(q, tuple(types), sent, ranges, fps, time_code, gender)
     return h, skip
 
