@@ -8,8 +8,9 @@ Two ways to join the targets of consecutive units:
   for ``tau >= 0`` is the anticipation rate, for ``tau < 0`` the carry-over rate), and the
   track is ``F_p(t) = sum_s D_sp T_sp / sum_s D_sp``. Short segments undershoot, lingual
   consonants take the neighbouring vowels' rounding, ``h`` takes the next vowel's shape.
-  A pause dominates its whole interval (``tau`` is the distance to it), so long pauses
-  relax to the neutral face and short ones barely show.
+  A pause dominates its whole interval (``tau`` is the distance to it) with a weight that
+  grows with its length (:func:`pause_weight`), so long pauses relax to the neutral face
+  and short ones barely show.
 * :func:`linear_ramps`, the plain mode for comparison: straight lines between the targets
   placed at the segment centres (pauses hold neutral over their interval), every target
   reached, no co-articulation (Crystal TTVS's scheme, coarticulation.md §3).
@@ -50,6 +51,9 @@ SPEECH_FAPS: tuple[int, ...] = tuple(sorted(f for fs in CHANNELS.values() for f 
 #: Segments farther than this from a frame are left out of its blend (ms): their
 #: dominance there is below exp(-0.03 * 300) ~ 1e-4 of a vowel's.
 WINDOW_MS = 300.0
+#: A pause this long (ms, about 3 frames at 25 fps) or longer pulls to neutral with its full
+#: dominance; shorter ones with less (:func:`pause_weight`).
+PAUSE_FULL_MS = 120.0
 #: Beyond the half frame around a bilabial centre, the closure fades out over this (ms).
 CLOSURE_FADE_MS = 30.0
 
@@ -122,6 +126,8 @@ class Segment:
         Its class's :class:`Dominance`.
     plateau
         Dominate the whole span (pauses), not just the centre.
+    weight
+        Factor on ``alpha`` (:func:`pause_weight` for pauses, 1 otherwise).
     """
 
     start_ms: float
@@ -129,10 +135,21 @@ class Segment:
     target: np.ndarray
     dominance: Dominance
     plateau: bool = False
+    weight: float = 1.0
 
     @property
     def centre_ms(self) -> float:
         return 0.5 * (self.start_ms + self.end_ms)
+
+
+def pause_weight(duration_ms: float) -> float:
+    """Dominance factor of a pause: ``min(1, duration / PAUSE_FULL_MS) ** 2``.
+
+    The word boundaries espeak-ng leaves between syllables (a frame or less) then barely
+    move the mouth, while a comma or a full stop relaxes it to neutral: the mouth closes
+    only in pauses of about 3 frames or more.
+    """
+    return min(1.0, max(0.0, duration_ms) / PAUSE_FULL_MS) ** 2
 
 
 def frame_times(duration_ms: float, fps: float) -> np.ndarray:
@@ -180,7 +197,7 @@ def dominance_blend(segments: Sequence[Segment], times_ms: np.ndarray) -> np.nda
         tau = _tau(seg, t[lo:hi])[:, None]
         d = seg.dominance
         theta = np.where(tau >= 0, d.theta_before, d.theta_after)
-        D = d.alpha * np.exp(-theta * np.abs(tau))
+        D = (seg.weight * d.alpha) * np.exp(-theta * np.abs(tau))
         num[lo:hi] += D * seg.target
         den[lo:hi] += D
     out = np.zeros_like(num)

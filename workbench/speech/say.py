@@ -144,7 +144,8 @@ def segments(units: Sequence[TimedUnit], duration_ms: float) -> list[co.Segment]
     are pauses, so the face starts and ends neutral.
     """
     table = co.dominance_table()
-    out = [co.Segment(u.start_ms, u.end_ms, shape_of(u), table[u.klass], u.is_pause)
+    out = [co.Segment(u.start_ms, u.end_ms, shape_of(u), table[u.klass], u.is_pause,
+                      co.pause_weight(u.end_ms - u.start_ms) if u.is_pause else 1.0)
            for u in units if u.end_ms > u.start_ms]
     neutral = np.zeros(co.SLOTS)
     first = min((u.start_ms for u in units), default=0.0)

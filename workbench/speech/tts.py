@@ -11,6 +11,11 @@ whole ms).
 The engine is a process-wide singleton (espeak-ng keeps global state), initialised once and
 never terminated: ``espeak_Terminate`` hangs in synchronous mode (stack.md §Speech), and
 the library is released with the process. Calls are serialised by a lock.
+
+Repeatability: within one process, speaking the same text again may shift the audio's end
+and a few phoneme boundaries by a fraction of a millisecond (espeak-ng carries state from
+one text to the next; ``espeak_ng_SetRandSeed`` does not reset it). The sequence is the same
+in every process.
 """
 
 from __future__ import annotations
