@@ -159,6 +159,10 @@ class UnitResult:
 
 
 def _in_worker() -> bool:
+    import sys
+
+    if "distributed" not in sys.modules:  # importing it only to ask costs seconds
+        return False
     try:
         from distributed import get_worker
 
