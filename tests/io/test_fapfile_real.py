@@ -27,7 +27,8 @@ VRENG_EMO = "31-38,51-60"
 FACTS: dict[str, tuple[str | None, float | None, int, str, str, tuple[str, ...]]] = {
     "vreng/anger.fap": ("2.1", 10, 23, "anger.fap", VRENG_EMO, ()),
     "vreng/fear.fap": ("2.1", 10, 14, "fear.fap", VRENG_EMO, ()),
-    "vreng/jag.fap": ("2.0", 5, 169, "jag", "3-68", ("divided by 20",)),
+    "vreng/jag.fap": ("2.0", 5, 169, "jag", "3-68",
+                      ("divided by 20", "outside the standard's range: -435 for FAP 18")),
     "vreng/joy.fap": ("2.1", 10, 20, "joy.fap", VRENG_EMO, ()),
     "vreng/surp.fap": ("2.1", 10, 15, "surprise.fap", VRENG_EMO, ()),
     "vreng/S100_fear.fap": ("2.1", 10, 14, "S100_fearFAPs.txt.fap", VRENG_EMO, ()),
@@ -54,7 +55,8 @@ FACTS: dict[str, tuple[str | None, float | None, int, str, str, tuple[str, ...]]
     "crystal_ttvs/7_basic_emotion.fap": (
         "2.1", 25, 7, "Xface::FapFile", "3-13,19-22,31-39,41-42,51-60", ()),
     "crystal_ttvs/interpolation_emot.fap": (
-        "2.1", 25, 224, "Xface::FapFile", "4-5,7-13,18-29,31-39,41-42,51-52,54-60", ()),
+        "2.1", 25, 224, "Xface::FapFile", "4-5,7-13,18-29,31-39,41-42,51-52,54-60",
+        ("outside the standard's range: 420.37 for FAP 18",)),
 }
 
 
@@ -145,7 +147,8 @@ def test_real_file_round_trips_bit_identically(third_party, rel, tmp_path):
         warnings.simplefilter("ignore", FapFormatWarning)  # Greta's name has a space
         write_fap(out, header, seq.frames)
     back, warned = _read(out)
-    assert warned == []  # what we write is standard
+    # what we write is standard: the only warning left is about values the source wrote
+    assert [w for w in warned if "outside the standard's range" not in w] == []
     assert back.header.version == "2.1" and back.header.fps == header.fps
     assert len(back) == len(seq)
     for a, b in zip(seq, back, strict=True):

@@ -351,10 +351,12 @@ def test_held_frames_animate_identically(tmp_path):
 
 # -- round trip (hypothesis) --------------------------------------------------------------
 
+# within 100x the smallest FAP range (depress_chin, 420 FAPU): what the reader accepts
+_LIMIT = 42000
 _values = st.one_of(
-    st.integers(-(2**31), 2**31).map(float),
-    st.floats(allow_nan=False, allow_infinity=False),
-    st.sampled_from([0.1, -0.0, 5e-324, 1e16, 2.0**53, -1.7976931348623157e308]),
+    st.integers(-_LIMIT, _LIMIT).map(float),
+    st.floats(-_LIMIT, _LIMIT, allow_nan=False, allow_infinity=False),
+    st.sampled_from([0.1, -0.0, 5e-324, 1e-300, 4095.999999999999, -float(_LIMIT)]),
 )
 _visemes = st.builds(VisemeParam, st.integers(0, 14), st.integers(0, 14), st.integers(0, 63),
                      st.integers(0, 1))
@@ -381,7 +383,7 @@ def _frames(draw):
 )
 @given(
     frames=_frames(),
-    fps=st.floats(min_value=1e-3, max_value=1e4) | st.integers(1, 120).map(float),
+    fps=st.floats(min_value=0.1, max_value=1000) | st.integers(1, 120).map(float),
     name=st.text("abcXYZ019_.:\\-", min_size=1, max_size=20),
 )
 def test_write_read_round_trip(tmp_path, frames, fps, name):

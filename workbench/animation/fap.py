@@ -30,6 +30,7 @@ are built on it.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 
@@ -441,6 +442,134 @@ def iter_timed(frames: Iterable[FapFrame]) -> Iterator[FapFrame]:
                 yield FapFrame(k, prev.values, prev.mask, prev.viseme, prev.expression)
         yield frame
         prev = frame
+
+
+#: Longest run of missing frame numbers held in time, in seconds of frames at the
+#: stream's rate (a gap of 10**14 frames would otherwise play for ever).
+MAX_GAP_S = 3600.0
+
+#: Frame rates a stream may have, frames/s (both ends included): a header of 1e300
+#: or 1e-300 fps means nothing a player or an encoder can honour.
+FPS_RANGE = (0.1, 1000.0)
+
+#: Rate assumed for a stream that states none (a headerless ``.fap`` file).
+DEFAULT_FPS = 25.0
+
+#: Values this many times beyond the standard's range are refused, not just warned about.
+REFUSE_FACTOR = 100.0
+
+
+def check_fps(fps: float) -> str | None:
+    """Why ``fps`` (frames/s) is not a usable frame rate, or ``None`` when it is."""
+    lo, hi = FPS_RANGE
+    if not (np.isfinite(fps) and lo <= fps <= hi):
+        return f"a frame rate between {lo:g} and {hi:g} frames/s"
+    return None
+
+
+def max_gap_frames(fps: float | None) -> int:
+    """Largest step between two frame numbers :func:`iter_timed` fills (:data:`MAX_GAP_S`)."""
+    return int(MAX_GAP_S * (fps or DEFAULT_FPS))
+
+
+@dataclass(frozen=True)
+class Timeline:
+    """What a player shows of a stream: one picture per frame number, first to last.
+
+    The one notion of a stream's length: ``facewb fap-info`` reports it and
+    ``facewb animate`` plays it (:func:`iter_timed` fills the gaps).
+
+    Parameters
+    ----------
+    first, last
+        First and last frame numbers (``None`` for a stream without frames).
+    fps
+        Frames per second (``None`` when the stream does not say).
+    """
+
+    first: int | None
+    last: int | None
+    fps: float | None
+
+    @property
+    def n_frames(self) -> int:
+        """Pictures played: ``last - first + 1`` (0 without frames)."""
+        return 0 if self.first is None or self.last is None else self.last - self.first + 1
+
+    @property
+    def duration_s(self) -> float | None:
+        """Playing time in seconds (``n_frames / fps``), ``None`` without a rate."""
+        return self.n_frames / self.fps if self.fps else None
+
+
+@functools.cache
+def standard_ranges() -> tuple[np.ndarray, np.ndarray]:
+    """The standard's value range of every low-level FAP.
+
+    Returns
+    -------
+    lo, hi
+        ``(69,)`` float64, read-only, FAPU (AU for rotations): the I-frame
+        range of quantised values times the quantisation step
+        (:mod:`workbench.mpeg4` tables); 0 for FAPs 0..2.
+    """
+    lo = np.zeros(FAP_SLOTS)
+    hi = np.zeros(FAP_SLOTS)
+    for rec in mpeg4.faps():
+        if rec.number >= FIRST_LOW_LEVEL:
+            qlo, qhi = rec.iframe_range
+            lo[rec.number], hi[rec.number] = qlo * rec.quant_step, qhi * rec.quant_step
+    lo.setflags(write=False)
+    hi.setflags(write=False)
+    return lo, hi
+
+
+@functools.cache
+def standard_extent() -> np.ndarray:
+    """``(69,)`` largest magnitude of each FAP's standard range (FAPU / AU), read-only.
+
+    Magnitudes, not signed bounds, are checked: real writers give
+    unidirectional FAPs small negative values (Xface's open_jaw -4), which
+    mean nothing worse than the neutral face.
+    """
+    lo, hi = standard_ranges()
+    extent = np.maximum(np.abs(lo), np.abs(hi))
+    extent.setflags(write=False)
+    return extent
+
+
+def range_problem(values: np.ndarray, mask: np.ndarray) -> tuple[int, str] | None:
+    """The first masked low-level value beyond the standard's range (in magnitude).
+
+    Parameters
+    ----------
+    values, mask
+        ``(69,)`` FAP values (FAPU / AU) and which of them are set.
+
+    Returns
+    -------
+    (fap number, "refuse" | "warn") or ``None``
+        ``"refuse"`` when some magnitude is beyond :data:`REFUSE_FACTOR` x
+        :func:`standard_extent` (that FAP is returned first), else ``"warn"``
+        for the first beyond :func:`standard_extent`.
+    """
+    extent = standard_extent()
+    low = mask.copy()
+    low[:FIRST_LOW_LEVEL] = False
+    size = np.abs(values)
+    absurd = low & (size > REFUSE_FACTOR * extent)
+    if absurd.any():
+        return int(np.flatnonzero(absurd)[0]), "refuse"
+    outside = low & (size > extent)
+    if outside.any():
+        return int(np.flatnonzero(outside)[0]), "warn"
+    return None
+
+
+def range_text(k: int) -> str:
+    """``"FAP 3 (open_jaw), range 0..4320"``: FAP ``k``'s standard range in words."""
+    lo, hi = standard_ranges()
+    return f"FAP {k} ({mpeg4.fap(k).name}), range {lo[k]:g}..{hi[k]:g}"
 
 
 def hold_values(frames: Iterable[FapFrame]) -> np.ndarray:

@@ -20,7 +20,13 @@ What the reader accepts
   divides version-2.0 values by 20 and this reader does not, which it says in
   a :class:`FapFormatWarning` (SOURCES.md D10).
 * Decimal values (Xface); frame numbers starting at any non-negative number
-  (0 or 1 in practice), strictly increasing, gaps allowed.
+  (0 or 1 in practice), strictly increasing, gaps allowed up to one hour of
+  frames at the file's rate (:data:`~workbench.animation.fap.MAX_GAP_S`; a
+  player holds a gap frame by frame, so a gap of 10**14 frames is an error).
+* A frame rate within :data:`~workbench.animation.fap.FPS_RANGE` (0.1 to 1000
+  frames/s). Values outside the standard's range of their FAP
+  (:func:`~workbench.animation.fap.standard_extent`, in magnitude) are read
+  with one warning; values beyond 100 times that are an error naming the line.
 * A frame with an all-zero mask whose value line holds only the frame number.
 * Non-conforming writers, each read with one :class:`FapFormatWarning` per
   file that says what was assumed:
@@ -65,18 +71,28 @@ from workbench.animation.fap import (
     EXPRESSION_FAP,
     FAP_SLOTS,
     FIRST_LOW_LEVEL,
+    FPS_RANGE,
+    MAX_GAP_S,
     N_FAPS,
+    REFUSE_FACTOR,
     VISEME_FAP,
     ExpressionParam,
     FapFrame,
     FapSequence,
     FapStream,
     FapValueError,
+    Timeline,
     VisemeParam,
     _unchecked_frame,
+    check_fps,
+    max_gap_frames,
+    range_problem,
+    range_text,
+    standard_extent,
 )
 from workbench.atomic import atomic_write
 from workbench.errors import ParseError, WorkbenchError
+from workbench.io.text import NUMBER
 
 #: The version this module writes.
 WRITE_VERSION = "2.1"
@@ -84,12 +100,13 @@ WRITE_VERSION = "2.1"
 #: Versions read without a version warning (2.0 gets its own warning).
 KNOWN_VERSIONS = (2.0, 2.1, 2.2)
 
-_NUM = r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?"
 # re.ASCII: int() and float() would accept other scripts' digits too.
-_NUM_RE = re.compile(_NUM, re.ASCII)
+_NUM_RE = re.compile(NUMBER, re.ASCII)
 # Whole-line check: one regex call per line instead of one per token. Python's
-# float() alone would also accept "nan", "inf" and "1_000".
-_NUM_LINE_RE = re.compile(rf"{_NUM}(?:\s+{_NUM})*", re.ASCII)
+# float() alone would also accept "nan", "inf" and "1_000". NUMBER matches a
+# number in one way only, so a bad token late in a long line costs linear time
+# (the former ``\d+\.?\d*`` backtracked exponentially in the count of values).
+_NUM_LINE_RE = re.compile(rf"{NUMBER}(?:\s+{NUMBER})*", re.ASCII)
 _UINT_RE = re.compile(r"\d+", re.ASCII)
 _MASK_TOKENS = frozenset(("0", "1"))
 # Greta Java writes one mask token more than there are FAPs.
@@ -165,6 +182,8 @@ class FapReader:
         self._mask_cache: tuple[str | None, _Mask | None] = (None, None)
         self._iterated = False
         self._header_line: int | None = None
+        self._max_gap = max_gap_frames(None)  # until the header gives the rate
+        self._extent = standard_extent()
         try:
             self._fh: IO[str] = open(
                 self.path, encoding="utf-8-sig", errors="replace", newline=None
@@ -262,15 +281,15 @@ class FapReader:
             )
         if "\ufffd" in name:
             self._warn("name-utf8", "header name is not valid UTF-8 (bytes replaced)", lineno)
-        if not _NUM_RE.fullmatch(fps_tok) or not (
-            np.isfinite(float(fps_tok)) and float(fps_tok) > 0
-        ):
-            raise self._error(lineno, "a positive frame rate (fps) as the 3rd header field",
-                              fps_tok)
+        if not _NUM_RE.fullmatch(fps_tok) or check_fps(float(fps_tok)):
+            lo, hi = FPS_RANGE
+            raise self._error(lineno, f"a positive frame rate (fps) as the 3rd header field, "
+                              f"{lo:g} to {hi:g} frames/s", fps_tok)
         if not _UINT_RE.fullmatch(n_tok):
             raise self._error(
                 lineno, "a non-negative integer frame count as the last header field", n_tok
             )
+        self._max_gap = max_gap_frames(float(fps_tok))
         return FapStream(version, name, float(fps_tok), int(n_tok))
 
     # -- frames ---------------------------------------------------------
@@ -340,6 +359,14 @@ class FapReader:
                 f"{self._prev_line})",
                 num_tok,
             )
+        if self._prev_number >= 0 and number - self._prev_number > self._max_gap:
+            raise self._error(
+                lineno,
+                f"a frame number at most {self._max_gap} after {self._prev_number} (the "
+                f"frame on line {self._prev_line}): a gap is held frame by frame, and one "
+                f"of more than {MAX_GAP_S / 3600:g} hour at the file's rate is not played",
+                num_tok,
+            )
         mask, extra, low_faps, has_v, has_e = parsed
         n_low = len(low_faps)
         n_rest = len(tokens) - 1
@@ -366,11 +393,29 @@ class FapReader:
                 k = int(np.flatnonzero(~np.isfinite(values))[0])
                 raise self._error(lineno, f"a finite number for FAP {k}",
                                   tokens[start + int(np.searchsorted(low_faps, k))])
+            if (np.abs(values[low_faps]) > self._extent[low_faps]).any():
+                self._check_range(lineno, values, mask, tokens[start:start + n_low], low_faps)
         self._prev_number = number
         self._prev_line = lineno
         # Everything FapFrame validates was checked above (the mask and its
         # records, finite values, zeros elsewhere), so skip re-validation.
         return _unchecked_frame(number, values, mask, viseme, expression)
+
+    def _check_range(self, lineno: int, values: np.ndarray, mask: np.ndarray,
+                     tokens: list[str], low_faps: np.ndarray) -> None:
+        """Refuse values far beyond the standard's range; warn once about the others."""
+        k, verdict = range_problem(values, mask)
+        token = tokens[int(np.searchsorted(low_faps, k))]
+        if verdict == "refuse":
+            raise self._error(
+                lineno, f"a value for FAP {k} within {REFUSE_FACTOR:g}x its standard "
+                f"range ({range_text(k)})", token)
+        self._warn(
+            "range",
+            f"a value outside the standard's range: {token} for {range_text(k)}; played as "
+            "written (later values outside their range are not reported)",
+            lineno,
+        )
 
     def _high_level_counts(
         self, lineno: int, n_rest: int, parsed: _Mask, mask_line: int
@@ -597,17 +642,28 @@ def write_fap(
     Raises
     ------
     FapValueError
-        ``header.fps`` is ``None`` or the frame numbers do not increase.
+        ``header.fps`` is ``None`` or outside :data:`~workbench.animation.fap.FPS_RANGE`,
+        the frame numbers do not increase, or a value is one the reader refuses
+        (beyond 100 x its FAP's standard range).
     """
     path = Path(path)
     if header.fps is None:
         raise FapValueError(f"{path}: cannot write a .fap file without a frame rate (fps)")
+    if check_fps(header.fps):
+        raise FapValueError(f"{path}: fps {header.fps:g}: give {check_fps(header.fps)}")
     seq: Sequence[FapFrame] = frames if isinstance(frames, Sequence) else list(frames)
     for a, b in pairwise(seq):
         if b.number <= a.number:
             raise FapValueError(
                 f"{path}: frame numbers must increase (frame {b.number} after {a.number})"
             )
+    for f in seq:  # what the reader would refuse is not written
+        problem = range_problem(f.values, f.mask)
+        if problem is not None and problem[1] == "refuse":
+            k = problem[0]
+            raise FapValueError(
+                f"{path}: frame {f.number}: FAP {k} value {f.values[k]:g} is beyond "
+                f"{REFUSE_FACTOR:g}x the standard's range ({range_text(k)})")
     name = _name_token(header.name, path)
     with atomic_write(path, "w", newline="\n") as fh:
         fh.write(f"{WRITE_VERSION} {name} {_fmt_number(header.fps)} {len(seq)}\n")
@@ -633,7 +689,9 @@ def fap_info(path: str | os.PathLike[str]) -> dict[str, Any]:
         ``path``, ``version`` (text or ``None``), ``name``, ``fps`` (or
         ``None``), ``n_frames`` (frames present), ``header_n_frames`` (as
         announced, ``None`` without header), ``first_frame``, ``last_frame``,
-        ``duration_s`` (``n_frames / fps`` or ``None``), ``masked`` (sorted
+        ``played_frames`` (pictures ``facewb animate`` shows: every frame number
+        from first to last, gaps held, see :class:`~workbench.animation.fap.Timeline`),
+        ``duration_s`` (``played_frames / fps`` or ``None``), ``masked`` (sorted
         FAP numbers masked in any frame, 1 and 2 included), ``ranges``
         (``{fap number: [min, max]}`` of the values written for each masked
         low-level FAP, FAPU/AU), ``viseme_frames`` / ``expression_frames``
@@ -658,6 +716,7 @@ def fap_info(path: str | os.PathLike[str]) -> dict[str, Any]:
             n_vis += f.viseme is not None
             n_exp += f.expression is not None
         masked = [int(k) for k in np.flatnonzero(any_mask)]
+        timeline = Timeline(header.first_frame, last, header.fps)
         return {
             "path": str(path),
             "version": header.version,
@@ -667,7 +726,8 @@ def fap_info(path: str | os.PathLike[str]) -> dict[str, Any]:
             "header_n_frames": header.n_frames,
             "first_frame": header.first_frame,
             "last_frame": last,
-            "duration_s": (n / header.fps) if header.fps else None,
+            "played_frames": timeline.n_frames,
+            "duration_s": timeline.duration_s,
             "masked": masked,
             "ranges": {k: [float(lo[k]), float(hi[k])] for k in masked if k >= FIRST_LOW_LEVEL},
             "viseme_frames": n_vis,

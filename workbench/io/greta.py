@@ -61,17 +61,21 @@ import numpy as np
 
 from workbench.errors import FeaturePointError, ParseError, WorkbenchError
 from workbench.io.points import SNAP_TOLERANCE
+from workbench.io.text import NUMBER
 from workbench.model import FaceModel, FeaturePoint, Part, Provenance, fp_sort_key
 from workbench.mpeg4 import FEATURE_POINT_GROUP_SIZES
 
 __all__ = ["read_greta", "read_greta_points", "find_greta_points"]
 
-_NUM = r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?"
+# NUMBER matches a number one way only and _SEP a separator one way only, so a
+# bad line costs linear time, not a backtracking search over digit splits.
+_NUM = NUMBER
+_SEP = r"(?:\s*,\s*|\s+)"
 _HEADER = re.compile(r"mesh\s+tri\s+(\d+)\s+co\s+(\d+)(?:\s+vn\s+(\d+))?\b")
 _TOK = r"\s*([^,()\s]+)\s*"
 _COORD = re.compile(rf"coord\s+(\d+)\s*\({_TOK},{_TOK},{_TOK}\)\s*$")
 _TRI = re.compile(r"tri\s+(\d+)\s+.*?\bco\s+(-?\d+)\s+(-?\d+)\s+(-?\d+)\b")
-_FDP_LINE = re.compile(rf"({_NUM})\s*[,\s]\s*({_NUM})\s*[,\s]\s*({_NUM})\s*#\s*(-?\d+)\s*$")
+_FDP_LINE = re.compile(rf"({_NUM}){_SEP}({_NUM}){_SEP}({_NUM})\s*#\s*(-?\d+)\s*$")
 _PART = "head"
 # a stated position within this fraction of the model size counts as on the vertex
 _SAME = 1e-6

@@ -100,7 +100,7 @@ from workbench.atomic import atomic_write
 from workbench.errors import ModelError, ParseError, WorkbenchError
 from workbench.io.polygons import PolyStats, triangulate
 from workbench.io.roles import assign_roles
-from workbench.io.text import FLOAT, META_TAG, NONFINITE, read_text
+from workbench.io.text import FLOAT, META_TAG, NONFINITE, NUMBER, read_text
 from workbench.model import PART_ROLES, FaceModel, Part, Provenance
 
 __all__ = ["read_mesh", "read_obj", "write_obj"]
@@ -110,7 +110,8 @@ _META_FORMAT = "1"
 _DEFAULT_NAME = "mesh"
 _IGNORED = frozenset({"vt", "vn", "vp", "usemtl", "mtllib", "s"})
 _INT = re.compile(r"[+-]?\d+")
-_NUMBERS = re.compile(r"(?:\s+[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)+\s*")
+# NUMBER matches each number one way only: linear time on a bad line (see io/text.py).
+_NUMBERS = re.compile(rf"(?:\s+{NUMBER})+\s*")
 
 
 # -- OBJ: lexical level ------------------------------------------------------

@@ -11,8 +11,11 @@ from workbench.errors import ParseError, WorkbenchError
 #: The comment/info tag under which the project's writers keep what a format cannot say
 #: (part names, roles, pivots, units), read back by the same format's reader.
 META_TAG = "facewb-meta"
+#: A decimal number's pattern: each text matches in exactly one way (no ``\d+\.?\d*``,
+#: whose digits split many ways), so lines of them match in linear time.
+NUMBER = r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?"
 #: A decimal number as the text formats write it (``float()`` alone would take "1_0", " 1").
-FLOAT = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
+FLOAT = re.compile(NUMBER)
 #: A non-finite number's spelling, refused by the readers with the line named.
 NONFINITE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.I)
 
