@@ -34,7 +34,7 @@ test: lint
 
 # Regenerate screenshot baselines on purpose (look at every changed image).
 baselines: venv
-	$(BIN)/python -m pytest -q tests/plotting --reset-baselines
+	$(BIN)/python -m pytest -q tests/plotting --reset_image_cache
 
 bench: venv
 	for b in benchmarks/*.py; do $(BIN)/python $$b || exit 1; done

@@ -27,11 +27,3 @@ def shared():
 def third_party():
     """Callable fixture for ``../shared/data/third_party/<...>``."""
     return lambda *parts: shared_path("data", "third_party", *parts)
-
-
-def pytest_addoption(parser):
-    parser.addoption(
-        "--reset-baselines",
-        action="store_true",
-        help="Rewrite the screenshot baselines in tests/plotting/baselines (look at each one).",
-    )
