@@ -11,7 +11,7 @@ import importlib
 from workbench.cli.core import app, main
 
 #: Command modules of ``workbench.cli``, in help order.
-COMMAND_MODULES = ("models", "animation", "speech", "plugins")
+COMMAND_MODULES = ("models", "animation", "speech", "coding", "plugins", "study")
 
 for _name in COMMAND_MODULES:
     importlib.import_module(f"workbench.cli.{_name}")

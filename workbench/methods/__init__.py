@@ -46,6 +46,7 @@ __all__ = [
     "describe",
     "discover",
     "load_method",
+    "resolve_params",
 ]
 
 #: The entry-point group every deformation method registers in.

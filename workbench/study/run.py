@@ -40,14 +40,16 @@ class StudyPlan:
     models
         Model labels (:data:`workbench.study.job.MODELS`), dataset names or paths.
     methods
-        Method names (:func:`workbench.methods.discover`).
+        Method names (:func:`workbench.methods.discover`), optionally with parameters as
+        ``NAME:KEY=VALUE,KEY=VALUE`` (``paper:depth=4``), so that one method can take part
+        with several settings.
     faps
         FAP numbers or names to pose, each at ``value`` FAPU (``None``: every single-point
         FAP each model can show; ``()`` none, e.g. with ``fap_files`` only).
     fap_files
         ``.fap`` files whose frames are posed too (:func:`workbench.study.job.fap_file_frames`).
     params
-        Method name -> parameters.
+        Method (as written in ``methods``) -> parameters, added to those in the name.
     value
         FAP value, FAPU.
     reference
@@ -84,6 +86,19 @@ class StudyResult:
         return out
 
 
+def method_call(plan: StudyPlan, label: str) -> tuple[str, dict[str, Any]]:
+    """The registry name and parameters of a method as written in a plan."""
+    name, _, rest = label.partition(":")
+    params: dict[str, Any] = {}
+    for pair in filter(None, rest.split(",")):
+        key, sep, value = pair.partition("=")
+        if not sep or not key.strip():
+            raise WorkbenchError(f"option --methods: {label!r}: parameters are KEY=VALUE")
+        params[key.strip()] = value.strip()
+    params.update(plan.params.get(label, {}))
+    return name, params
+
+
 def _plan_faps(plan: StudyPlan) -> tuple[int, ...] | None:
     if plan.faps is None:
         return None
@@ -118,7 +133,8 @@ def run_study(plan: StudyPlan, scheduler: str = "local", cache_dir: str | Path |
 
     t0 = time.perf_counter()
     for m in plan.methods:
-        registry.load_method(m)  # unknown names fail here, by name
+        name, params = method_call(plan, m)
+        registry.resolve_params(registry.load_method(name), params)  # fail here, by name
     faps = _plan_faps(plan)
     frames = [fr for p in plan.fap_files for fr in job.fap_file_frames(p)]
     cache = job.Cache(cache_dir)
@@ -137,16 +153,16 @@ def run_study(plan: StudyPlan, scheduler: str = "local", cache_dir: str | Path |
 
     unit_calls = []
     for m in plan.methods:
-        params = dict(plan.params.get(m, {}))
+        name, params = method_call(plan, m)
         for label, f in facts.items():
             if f.status != "ok":
                 continue
             use = f.faps if faps is None else tuple(x for x in faps if x in f.faps)
-            key = job.cache_key("unit", m, params, job.input_fingerprint(f.spec), list(use),
+            key = job.cache_key("unit", name, params, job.input_fingerprint(f.spec), list(use),
                                 [k for k, _ in frames], [v.tolist() for _, v in frames],
                                 plan.value, job.input_fingerprint(ref))
             unit_calls.append(job.Call(key, job.method_unit,
-                                       (m, params, label, f.spec, use, frames, f.carry,
+                                       (name, params, label, f.spec, use, frames, f.carry,
                                         plan.value), f"{m}|{label}"))
     done = job.run_units(unit_calls, scheduler, cache, progress, "methods x models", client)
     units: dict[tuple[str, str], job.UnitResult] = {}
@@ -175,7 +191,7 @@ def _assemble(plan, facts, units, faps, seconds) -> StudyResult:
                 dep[(m, label, key)] = d
     rows = []
     for (m, label), u in units.items():
-        params = json.dumps(dict(plan.params.get(m, {})), sort_keys=True)
+        params = json.dumps(method_call(plan, m)[1], sort_keys=True, default=str)
         if u.status == "ok":
             for e in u.evaluations:
                 rows.append({"method": m, "model": label, "fap": e.fap, **e.row,
