@@ -18,7 +18,8 @@ from slit_face import slit_face
 from workbench import methods
 from workbench.geometry.cage import enclosing_cage
 from workbench.geometry.sibson import sibson_coordinates_bruteforce
-from workbench.methods.paper import CAGE_MARGIN, feature_sites
+from workbench.methods.base import feature_sites
+from workbench.methods.paper import CAGE_MARGIN
 
 DEPTH = 2
 POINTS = ("2.2", "5.1")  # upper lip middle (beside the slit), a cheek point
