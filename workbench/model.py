@@ -43,6 +43,10 @@ PART_ROLES: tuple[str, ...] = (
 )
 
 
+#: Values of :attr:`Part.follows`: decide by role and geometry, follow the skin, stay rigid.
+FOLLOWS: tuple[str | None, ...] = (None, "skin", "rigid")
+
+
 def _readonly(a: np.ndarray) -> np.ndarray:
     a = np.array(a, copy=True)
     a.setflags(write=False)
@@ -108,6 +112,20 @@ class Part:
         Diffuse RGB in [0, 1], optional.
     vertex_colors
         (n, 3) RGB in [0, 1] per vertex, optional (iris and pupil of an eyeball).
+    texcoords
+        (m, 3, 2) texture coordinates (u, v in image units, [0, 1] across the
+        image, v up) of every corner of every face, optional. Per corner, not
+        per vertex: a seam gives one vertex several coordinates.
+    texture
+        Path of the image the texture coordinates index, optional. Kept as
+        the file named it, resolved against the model file's folder by the
+        reader; the image itself is read when rendering
+        (:mod:`workbench.io.textures`).
+    follows
+        How a part that FAPs do not address moves: ``None`` (decide from the
+        role and the geometry: a part of role ``other`` or ``hair`` that rests
+        on the skin follows it), ``"skin"`` (always carried along by the skin
+        under it) or ``"rigid"`` (moves with the head only).
     """
 
     name: str
@@ -117,6 +135,9 @@ class Part:
     pivot: np.ndarray | None = None
     color: tuple[float, float, float] | None = None
     vertex_colors: np.ndarray | None = None
+    texcoords: np.ndarray | None = None
+    texture: str | None = None
+    follows: str | None = None
 
     def __post_init__(self) -> None:
         V = np.asarray(self.vertices, dtype=np.float64)
@@ -162,12 +183,28 @@ class Part:
             if vc.shape != V.shape:
                 raise ModelError(f"part {self.name!r}: vertex_colors must be {V.shape}")
             vc = _readonly(vc)
+        tc = self.texcoords
+        if tc is not None:
+            tc = np.asarray(tc, dtype=np.float64)
+            if tc.shape != (len(F), 3, 2):
+                raise ModelError(
+                    f"part {self.name!r}: texcoords must be {(len(F), 3, 2)} (one (u, v) per "
+                    f"face corner), got {tc.shape}")
+            if not np.isfinite(tc).all():
+                raise ModelError(f"part {self.name!r}: texcoords must be finite")
+            tc = _readonly(tc)
+        if self.follows not in FOLLOWS:
+            raise ModelError(
+                f"part {self.name!r}: follows must be one of {FOLLOWS}, got {self.follows!r}")
+        if self.texture is not None:
+            object.__setattr__(self, "texture", str(self.texture))
         if self.color is not None:
             object.__setattr__(self, "color", tuple(float(c) for c in self.color))
         object.__setattr__(self, "vertices", _readonly(V))
         object.__setattr__(self, "faces", _readonly(F))
         object.__setattr__(self, "pivot", _readonly(pivot))
         object.__setattr__(self, "vertex_colors", vc)
+        object.__setattr__(self, "texcoords", tc)
 
     @property
     def n_vertices(self) -> int:
@@ -176,6 +213,11 @@ class Part:
     @property
     def n_faces(self) -> int:
         return len(self.faces)
+
+    @property
+    def textured(self) -> bool:
+        """Whether the part has both texture coordinates and an image to map."""
+        return self.texcoords is not None and self.texture is not None
 
     def with_vertices(self, vertices: np.ndarray, pivot: np.ndarray | None = None) -> Part:
         """Same part, same connectivity, new positions (and optionally a new pivot)."""

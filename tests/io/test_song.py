@@ -69,7 +69,31 @@ def test_parts_with_raw_counts_from_the_text(song_wrl):
         assert (p.n_vertices, p.n_faces, p.color) == (n_coords, n_polys, color)
     assert m.parts["song_head-FACES"].n_vertices == 2916
     assert m.units == "unknown" and m.name == "song"
-    assert any("ImageTexture x10" in n for n in m.provenance.notes)
+    # every IndexedFaceSet names its .tga image next to the file and has texture coordinates
+    for name, p in m.parts.items():
+        assert p.textured and p.texcoords.shape == (p.n_faces, 3, 2), name
+        assert (song_wrl.parent / p.texture).resolve() == (song_wrl.parent / p.texture)
+    assert m.parts["song_head-FACES"].texture.endswith("front.tga")
+
+
+def test_texture_coordinates_are_the_files_per_corner(song_wrl):
+    """Oracle: the head's first polygons and their texCoordIndex read by regex."""
+    head = _model(str(song_wrl)).parts["song_head-FACES"]
+    text = song_wrl.read_text()
+    block = text[text.index("song_head-FACES IndexedFaceSet"):]
+    block = block[:block.index("song_eyeblow_upper")]
+    uv_text = re.search(r"TextureCoordinate \{ point \[([^\]]*)\]", block).group(1)
+    UV = np.array([float(w) for w in re.findall(r"-?\d+\.?\d*(?:e-?\d+)?", uv_text)]).reshape(-1, 2)
+    ci = [int(w) for w in re.search(r"\bcoordIndex \[([^\]]*)\]", block).group(1).split(",")
+          if w.strip()][:40]
+    ti = [int(w) for w in re.search(r"texCoordIndex \[([^\]]*)\]", block).group(1).split(",")
+          if w.strip()][:40]
+    # the file's polygons are triangles: face k is polygon k, corners in file order
+    polys = [(c, t) for c, t in zip(ci, ti, strict=True) if c >= 0]
+    for k in range(len(polys) // 3):
+        corners = polys[3 * k:3 * k + 3]
+        assert head.faces[k].tolist() == [c for c, _ in corners]
+        np.testing.assert_array_equal(head.texcoords[k], UV[[t for _, t in corners]])
 
 
 def test_first_and_last_head_coordinates_in_file_order(song_wrl):
@@ -129,6 +153,40 @@ def test_round_trip_bit_identical_and_deterministic(song_wrl, tmp_path):
         assert p.faces.tobytes() == q.faces.tobytes()
         assert p.pivot.tobytes() == q.pivot.tobytes()
         assert (p.role, p.color) == (q.role, q.color)
+        assert p.texture == q.texture and p.texcoords.tobytes() == q.texcoords.tobytes()
+    assert back.provenance == m.provenance
+
+
+def test_clean_and_save_keep_declared_fapu_points_roles_and_textures(song_wrl, song_fdp,
+                                                                    tmp_path):
+    """Issue 14.1: `facewb clean` lost the FAPU song.fdp declares (39 FAPs did nothing)."""
+    from workbench.io import load_model, save_model
+    from workbench.prepare.cleanup import clean
+
+    m = load_model(song_wrl, song_fdp)
+    assert set(m.declared_fapu) == {"ES0", "IRISD0", "ENS0", "MNS0", "MW0"}
+    cleaned, _ = clean(m)
+    assert dict(cleaned.declared_fapu) == dict(m.declared_fapu)
+    save_model(cleaned, tmp_path / "s.wrl")
+    back = load_model(tmp_path / "s.wrl")
+    assert dict(back.declared_fapu) == dict(m.declared_fapu)
+    assert back.fapu().base_distances() == m.fapu().base_distances()
+    assert list(back.feature_points) == list(m.feature_points)
+    for k, fp in cleaned.feature_points.items():
+        got = back.feature_points[k]
+        assert (got.part, got.vertex, got.flags) == (fp.part, fp.vertex, fp.flags), k
+        np.testing.assert_array_equal(got.position, fp.position)
+    assert {n: p.role for n, p in back.parts.items()} == {n: p.role for n, p in m.parts.items()}
+    assert back.provenance == cleaned.provenance
+    assert any(n.startswith("cleaned (") for n in back.provenance.notes)
+    for name, p in cleaned.parts.items():
+        q = back.parts[name]
+        assert q.texture == p.texture and np.array_equal(q.texcoords, p.texcoords), name
+    # ...and the FAPs that need ENS/MNS move the face (open_jaw was the neutral face)
+    from workbench.animation.motion import kinematics
+
+    kin = kinematics(back)
+    assert 3 in kin.supported and not kin.unsupported.keys() & {3, 4, 5, 31, 32, 61, 62}
 
 
 # -- song.fdp on song.WRL -----------------------------------------------------

@@ -123,14 +123,15 @@ DEF head Transform { children [
 ] }
 ROUTE head.translation TO head.set_translation
 """
-    m = _read(tmp_path, body)
+    with pytest.warns(UserWarning, match=r"names the texture image 'we\{ird\}.png'"):
+        m = _read(tmp_path, body)  # ImageTexture is read now (issue 14); its image is absent
     p = m.parts["head"]
     np.testing.assert_array_equal(p.vertices, [[0, 0, 0], [1, 0, 0], [0, 1, 0]])
     np.testing.assert_array_equal(p.faces, [[0, 1, 2]])
     assert p.color == (0.5, 0.25, 1.0)
     skipped = m.provenance.notes[0]
     for what in ("PROTO Foo x1", "EXTERNPROTO Bar x1", "Script x1", "NavigationInfo x1",
-                 "ImageTexture x1", "IndexedFaceSet.madeUpField x1",
+                 "IndexedFaceSet.madeUpField x1",
                  "IndexedFaceSet.anotherOne x1", "ROUTE x1"):
         assert what in skipped
 
@@ -319,7 +320,8 @@ def test_colours_material_and_per_vertex(tmp_path):
     assert c.color is None and c.vertex_colors is None
     notes = " | ".join(m.provenance.notes)
     assert "c: per-face colours ignored" in notes
-    assert "texture coordinates parsed but not kept" in notes and "c (3 points)" in notes
+    np.testing.assert_array_equal(c.texcoords, [[[0, 0], [1, 0], [0, 1]]])  # kept (issue 14)
+    assert c.texture is None and "texture coordinates without an ImageTexture url" in notes
 
 
 # -- writer ------------------------------------------------------------------
@@ -368,7 +370,9 @@ def test_write_read_round_trip_is_bit_identical(tmp_path):
     write_vrml(m, tmp_path / "m.wrl")
     back = read_vrml(tmp_path / "m.wrl")
     _assert_same(m, back)
-    assert back.provenance.format == "vrml97"
+    assert back.provenance == m.provenance  # the model's history survives (issue 14)
+    plain = _read(tmp_path, _shape("0 0 0, 1 0 0, 0 1 0", "0 1 2"), "plain.wrl")
+    assert plain.provenance.format == "vrml97"  # a file without the metadata: read from it
 
 
 def test_writer_is_byte_deterministic(tmp_path):

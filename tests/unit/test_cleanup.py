@@ -495,3 +495,36 @@ def test_random_dirt_leaves_a_clean_mesh_with_points_bound(seed):
     # the eye and mouth openings are all still there
     for fp_id in ("3.1", "3.2", "8.1", "8.2"):
         assert loop_through(out.skin.faces, out.feature_point(fp_id).vertex) is not None
+
+
+# -- everything else the model knows survives (issue 14) -----------------------
+
+
+@pytest.mark.parametrize("close_holes", [False, True])
+def test_texture_coordinates_follow_their_corners(close_holes):
+    """Oracle: each corner's (u, v) is a planar projection of its vertex, so after any
+    merge, removal, split or filling every face must still map its corners that way."""
+    V, F, info, extra, *_ = dirty()
+    uv = lambda X: X[..., :2] / 100.0  # noqa: E731
+    m = model_of(V, F, {}, extra)
+    skin = m.skin
+    textured = Part("skin", skin.vertices, skin.faces, role="skin",
+                    texcoords=uv(skin.vertices[skin.faces]), texture="/x/face.png")
+    m = m.with_part(textured).replace(declared_fapu={"ENS0": 25.5, "MNS0": 14.0})
+    out, rep = clean(m, close_holes=close_holes)
+    assert rep.changed
+    p = out.skin
+    assert p.texture == "/x/face.png" and p.texcoords.shape == (p.n_faces, 3, 2)
+    np.testing.assert_allclose(p.texcoords, uv(p.vertices[p.faces]), atol=1e-12)
+    assert dict(out.declared_fapu) == {"ENS0": 25.5, "MNS0": 14.0}
+    assert out.units == m.units and out.name == m.name
+    assert out.provenance.notes[:len(m.provenance.notes)] == m.provenance.notes
+
+
+def test_part_fields_that_say_how_it_moves_survive():
+    V, F, _ = reference(hole=False, floating=False)
+    lash = Part("lash", V[:40] + [0, 0, 1], F[:10], role="other", follows="rigid")
+    dup = np.vstack([V, V[:1]])
+    m = FaceModel([Part("skin", dup, F, role="skin"), lash], name="g", units="mm")
+    out, rep = clean(m)
+    assert rep.changed and out.parts["lash"].follows == "rigid"

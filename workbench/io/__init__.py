@@ -123,6 +123,13 @@ def load_model(path: str | Path, points: str | Path | None = None) -> FaceModel:
             from workbench.io.xface_fdp import read_fdp_file
 
             model = model.replace(declared_fapu=read_fdp_file(pfile).fapu)
+        elif pfile.name.lower().endswith(POINTS_SUFFIX):
+            # our own file carries the FAPU the model's source declared (written by save_model)
+            from workbench.io.points import parse_points
+
+            declared = parse_points(pfile).fapu
+            if declared:
+                model = model.replace(declared_fapu={**model.declared_fapu, **declared})
     elif not model.feature_points:
         from workbench.io.known import known_points
 

@@ -34,6 +34,13 @@ Top-level keys
         List of point objects (below). An id may appear once.
     ``source`` (optional)
         Free text: provenance of the points (a binding's references, a tool).
+    ``fapu`` (optional)
+        The FAPU base distances the model's source declared (an Xface
+        ``.fdp`` header), ``{"ENS0": 25.58, ...}`` in the file's units; keys
+        among ``ES0, IRISD0, ENS0, MNS0, MW0``, values finite and positive.
+        :func:`workbench.io.load_model` gives them back as
+        ``FaceModel.declared_fapu``, so a model written and read again keeps
+        the FAPU its feature points alone cannot measure.
 
 Point keys
     ``id`` (required)
@@ -86,10 +93,11 @@ import json
 import math
 import warnings
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from json.decoder import scanstring
 from os import PathLike
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 
@@ -123,7 +131,9 @@ SNAP_TOLERANCE = 1e-3
 UNITS = ("mm", "cm", "m", "unknown")
 
 _TOP_REQUIRED = ("format", "version", "model", "units", "points")
-_TOP_KEYS = frozenset((*_TOP_REQUIRED, "source"))
+_TOP_KEYS = frozenset((*_TOP_REQUIRED, "source", "fapu"))
+#: FAPU base distances a file may declare.
+FAPU_NAMES = ("ES0", "IRISD0", "ENS0", "MNS0", "MW0")
 _POINT_KEYS = frozenset(("id", "part", "vertex", "position", "flags", "note"))
 
 
@@ -158,13 +168,18 @@ class PointRecord:
 
 @dataclass(frozen=True, eq=False)
 class PointsFile:
-    """A parsed ``.fp.json`` file: header fields and point records."""
+    """A parsed ``.fp.json`` file: header fields and point records.
+
+    ``fapu`` holds the declared FAPU base distances (file units), empty when
+    the file declares none.
+    """
 
     path: str
     model: str
     units: str
     source: str | None
     points: tuple[PointRecord, ...]
+    fapu: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
 
 
 # -- parsing -----------------------------------------------------------------
@@ -374,6 +389,7 @@ def parse_points(path: str | PathLike[str]) -> PointsFile:
     source = top.get("source")
     if source is not None and not isinstance(source, str):
         raise ParseError(path, key_lines["source"], "a string 'source'", repr(source))
+    fapu = _declared_fapu(path, top.get("fapu"), key_lines.get("fapu"))
     if not isinstance(top["points"], list):
         raise ParseError(path, key_lines["points"], "a list of points", repr(top["points"])[:40])
     records: list[PointRecord] = []
@@ -389,7 +405,24 @@ def parse_points(path: str | PathLike[str]) -> PointsFile:
                 f"{seen[rec.id]})")
         seen[rec.id] = line
         records.append(rec)
-    return PointsFile(str(path), top["model"], top["units"], source, tuple(records))
+    return PointsFile(str(path), top["model"], top["units"], source, tuple(records),
+                      MappingProxyType(fapu))
+
+
+def _declared_fapu(path: Path, value, line: int | None) -> dict[str, float]:
+    """The ``fapu`` object of a file: FAPU name -> finite positive distance."""
+    if value is None:
+        return {}
+    if not isinstance(value, dict):
+        raise ParseError(path, line, "an object {\"ES0\": ..., ...} for 'fapu'", repr(value)[:40])
+    out: dict[str, float] = {}
+    for k, v in value.items():
+        if k not in FAPU_NAMES:
+            raise ParseError(path, line, f"FAPU names in {list(FAPU_NAMES)} in 'fapu'", k)
+        if not _finite(v) or v <= 0:
+            raise ParseError(path, line, f"a finite positive distance for FAPU {k}", repr(v))
+        out[k] = float(v)
+    return out
 
 
 def resolve_points(
@@ -525,6 +558,8 @@ def dumps_points(
                        allow_nan=False) for i in ids]
     head = {"format": FORMAT, "model": str(model.name), "units": model.units,
             "version": VERSION}
+    if model.declared_fapu:
+        head["fapu"] = {k: _num(v) for k, v in sorted(model.declared_fapu.items())}
     if source is not None:
         head["source"] = str(source)
     lines = ["{"]

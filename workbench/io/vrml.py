@@ -14,7 +14,7 @@ scaleOrientation, center), ``Group``, ``Anchor``, ``Collision``,
 (the first, most detailed level), ``Shape``, ``Appearance``, ``Material``
 (``diffuseColor`` becomes ``Part.color``; absent means "not stated", ``None``),
 ``IndexedFaceSet``, ``Coordinate``, ``Color``, ``TextureCoordinate``,
-``Normal`` and ``WorldInfo``. Every other node is skipped by balanced braces
+``Normal``, ``ImageTexture`` and ``WorldInfo``. Every other node is skipped by balanced braces
 and named in a provenance note, as are ``PROTO``/``EXTERNPROTO``
 declarations and ``ROUTE`` statements. Billboards are read in their
 authored pose (they rotate only at view time).
@@ -37,9 +37,15 @@ determinant), so that faces of every part wind counter-clockwise seen from
 outside in model coordinates.
 
 Colours: ``Color`` with ``colorPerVertex TRUE`` becomes ``Part.vertex_colors``
-when it gives one consistent colour per coordinate; per-face colours and
-texture coordinates are parsed and checked for syntax but not kept
-(:class:`~workbench.model.Part` has no field for them; a note says so).
+when it gives one consistent colour per coordinate; per-face colours are
+parsed and checked for syntax but not kept (a note says so).
+
+Textures: a ``TextureCoordinate`` with its ``texCoordIndex`` (or, when that is
+empty, the ``coordIndex``) becomes ``Part.texcoords``, one (u, v) per triangle
+corner, so seams survive triangulation; the first ``url`` of the Appearance's
+``ImageTexture`` becomes ``Part.texture``, resolved against the file's folder.
+A named image that does not exist is a :class:`UserWarning` naming the file,
+the part and the image, and the part is read untextured.
 
 Roles (``Part.role``) come from the words of the part's name (split at
 non-letters and camelCase humps, lower-cased), or, when those give no role,
@@ -86,8 +92,16 @@ digits and ``_.-~``), so the strings hold no quote, backslash, space or
 Pivots are ``repr`` floats (model units). The reader applies the block: part
 names (a name that is not a valid VRML identifier is written under a
 sanitised DEF name), roles, pivots, units and the model name come back
-exactly. Output is byte-deterministic. Degenerate triangles (a repeated
-vertex) are written but dropped when read back, as in any file.
+exactly. The model entry also carries the FAPU the model's source declared
+(``fapu.ENS0=25.58 ...``, model units, back as ``FaceModel.declared_fapu``), a
+part entry ``follows=skin|rigid`` when the part says how it moves, and a
+``provenance source=... format=...`` entry with one ``note text=...`` entry
+per note gives the model's provenance back as it was written (not "read
+from this file"), so write/read/write is byte-identical. Texture coordinates
+are written one per triangle corner (``texCoordIndex`` counting corners) and
+the image as the ``ImageTexture`` url. Output is byte-deterministic.
+Degenerate triangles (a repeated vertex) are written but dropped when read
+back, as in any file.
 Feature points are not written here (:func:`workbench.io.save_model` writes
 them to ``NAME.fp.json`` beside the mesh).
 """
@@ -97,6 +111,7 @@ from __future__ import annotations
 import bisect
 import math
 import re
+import warnings
 from collections import Counter
 from dataclasses import dataclass, field
 from os import PathLike
@@ -111,12 +126,14 @@ from workbench.geometry.transforms import rotation_matrix
 from workbench.io.polygons import PolyStats, triangulate
 from workbench.io.roles import assign_roles
 from workbench.io.text import FLOAT, META_TAG, NONFINITE, read_text
-from workbench.model import PART_ROLES, FaceModel, Part, Provenance
+from workbench.model import FOLLOWS, PART_ROLES, FaceModel, Part, Provenance
 
 __all__ = ["read_vrml", "write_vrml"]
 
 #: First string of the WorldInfo ``info`` list that carries workbench metadata.
 _META_FORMAT = 1
+#: FAPU base distances the metadata may declare (``fapu.ENS0=...`` in the model entry).
+_FAPU_NAMES = ("ES0", "IRISD0", "ENS0", "MNS0", "MW0")
 _HEADER = "#VRML V2.0 utf8"
 
 # -- lexical level -----------------------------------------------------------
@@ -403,6 +420,7 @@ _SCHEMA: dict[str, dict[str, object]] = {
     "Color": {"color": ("mf", 3)},
     "TextureCoordinate": {"point": ("mf", 2)},
     "Normal": {"vector": ("mf", 3)},
+    "ImageTexture": {"url": _MFSTRING, "repeatS": _SFBOOL, "repeatT": _SFBOOL},
     "WorldInfo": {"info": _MFSTRING, "title": _SFSTRING},
 }
 _CHILD_FIELDS = {"Switch": "choice", "LOD": "level"}
@@ -716,10 +734,13 @@ class _RawPart:
     faces: np.ndarray
     color: tuple[float, float, float] | None
     vertex_colors: np.ndarray | None
+    texcoords: np.ndarray | None = None
+    texture: str | None = None
+    follows: str | None = None
 
 
 def _build_part(inst: _Instance, n: int, lx: _Lexer, notes: list[str],
-                taken: set[str], tex: dict[str, int]) -> _RawPart | None:
+                taken: set[str]) -> _RawPart | None:
     ifs, f = inst.ifs, inst.ifs.fields
     label = ifs.name or inst.shape.name or (inst.ancestors[0] if inst.ancestors else None)
     name = _unique(label or f"shape_{n}", taken)
@@ -747,10 +768,17 @@ def _build_part(inst: _Instance, n: int, lx: _Lexer, notes: list[str],
     if not np.array_equal(M, np.eye(4)):
         V = V @ M[:3, :3].T + M[:3, 3]
     stats = PolyStats()
-    F = triangulate(idx, V, stats)
+    uv = _texture_indices(ifs, idx, name, notes)
+    if uv is None:
+        F = triangulate(idx, V, stats)
+        TC = None
+    else:
+        F, TC = _triangulate_textured(idx, uv[0], V, stats)
+        TC = uv[1][TC]
     flip = (not f.get("ccw", True)) != (np.linalg.det(M[:3, :3]) < 0)
     if flip and len(F):
         F = F[:, [0, 2, 1]]
+        TC = None if TC is None else TC[:, [0, 2, 1]]
     if stats.degenerate:
         notes.append(f"{name}: dropped {stats.degenerate} degenerate polygon(s) "
                      "(fewer than 3 distinct vertices)")
@@ -766,12 +794,80 @@ def _build_part(inst: _Instance, n: int, lx: _Lexer, notes: list[str],
     if mat is not None and mat.type == "Material" and "diffuseColor" in mat.fields:
         color = tuple(float(c) for c in mat.fields["diffuseColor"])
     vcol = _vertex_colors(ifs, idx, len(V), name, notes)
-    tc = f.get("texCoord")
-    if tc is not None or "texCoordIndex" in f:
-        npts = len(tc.fields["point"].values) // 2 if tc is not None and "point" in tc.fields else 0
-        tex[name] = npts
+    image = _image_url(app, name, lx, notes)
+    if TC is not None and image is None:
+        notes.append(f"{name}: texture coordinates without an ImageTexture url, kept")
     chain = [nm for nm in (ifs.name, inst.shape.name, *inst.ancestors) if nm]
-    return _RawPart(name, chain or [name], V, F, color, vcol)
+    return _RawPart(name, chain or [name], V, F, color, vcol, TC, image)
+
+
+def _texture_indices(ifs: _Node, idx: np.ndarray, name: str, notes: list[str]
+                     ) -> tuple[np.ndarray, np.ndarray] | None:
+    """(texCoordIndex aligned with coordIndex, (k, 2) coordinates), or ``None`` without UVs.
+
+    An empty ``texCoordIndex`` means the ``coordIndex`` indices (VRML97 6.23).
+    """
+    f = ifs.fields
+    tc = f.get("texCoord")
+    if tc is None or tc.type != "TextureCoordinate" or "point" not in tc.fields:
+        return None
+    UV = tc.fields["point"].vectors(2)
+    tix = f.get("texCoordIndex")
+    ti = idx if tix is None or len(tix.values) == 0 else tix.values
+    if len(ti) == len(idx) + 1 and ti[-1] == -1 and (len(idx) == 0 or idx[-1] != -1):
+        ti = ti[:-1]
+    if len(ti) != len(idx) or np.any((ti == -1) != (idx == -1)):
+        notes.append(f"{name}: texCoordIndex does not match coordIndex, texture ignored")
+        return None
+    used = ti[ti >= 0]
+    if used.size and (used.min() < 0 or used.max() >= len(UV)):
+        notes.append(f"{name}: texCoordIndex refers past the {len(UV)} texture coordinates, "
+                     "texture ignored")
+        return None
+    return ti, UV
+
+
+def _triangulate_textured(idx: np.ndarray, ti: np.ndarray, V: np.ndarray, stats: PolyStats
+                          ) -> tuple[np.ndarray, np.ndarray]:
+    """Triangles and their corners' texture-coordinate indices.
+
+    Each distinct (coordinate, texture coordinate) pair is triangulated as a
+    vertex of its own, so every triangle corner knows both; triangles that
+    come out with a repeated coordinate (a polygon whose corners repeat a
+    point with different texture coordinates) are dropped like any
+    degenerate polygon.
+    """
+    corner = idx >= 0
+    pairs = np.stack([idx[corner], ti[corner]], axis=1)
+    uniq, inv = np.unique(pairs, axis=0, return_inverse=True)
+    pseudo = np.full(len(idx), -1, np.int64)
+    pseudo[corner] = inv.reshape(-1)
+    T = triangulate(pseudo, V[uniq[:, 0]], stats)
+    F, TC = uniq[T, 0], uniq[T, 1]
+    ok = (F[:, 0] != F[:, 1]) & (F[:, 1] != F[:, 2]) & (F[:, 0] != F[:, 2])
+    stats.degenerate += int((~ok).sum())
+    return F[ok], TC[ok]
+
+
+def _image_url(app: _Node | None, name: str, lx: _Lexer, notes: list[str]) -> str | None:
+    """The image an Appearance's ImageTexture names, resolved against the file's folder.
+
+    A named image that does not exist is warned about (file, part and image
+    named) and dropped.
+    """
+    tex = app.fields.get("texture") if app is not None and app.type == "Appearance" else None
+    if tex is None or tex.type != "ImageTexture" or not tex.fields.get("url"):
+        return None
+    url = tex.fields["url"][0]
+    local = url.removeprefix("file://")
+    target = Path(lx.path).parent / local
+    if not target.is_file():
+        msg = (f"{lx.path}: part {name} names the texture image {url!r}, which does not exist "
+               f"(looked for {target}); the part is drawn untextured")
+        warnings.warn(msg, UserWarning, stacklevel=4)
+        notes.append(msg)
+        return None
+    return str(target.resolve())
 
 
 def _vertex_colors(ifs: _Node, idx: np.ndarray, n: int, name: str,
@@ -820,7 +916,7 @@ def _find_meta(roots: list[_Node], lx: _Lexer) -> tuple[dict, int] | None:
             continue
         if info[0] != f"{META_TAG} {_META_FORMAT}":
             raise lx.error(node.pos, f"'{META_TAG} {_META_FORMAT}' in WorldInfo info", info[0])
-        meta: dict = {"model": {}, "parts": []}
+        meta: dict = {"model": {}, "parts": [], "provenance": {}, "notes": []}
         for entry in info[1:]:
             kind, *pairs = entry.split(" ")
             fields = {}
@@ -833,10 +929,30 @@ def _find_meta(roots: list[_Node], lx: _Lexer) -> tuple[dict, int] | None:
                 meta["model"].update(fields)
             elif kind == "part":
                 meta["parts"].append(fields)
+            elif kind == "provenance":
+                meta["provenance"].update(fields)
+            elif kind == "note":
+                meta["notes"].append(fields.get("text", ""))
             else:
-                raise lx.error(node.pos, f"a {META_TAG} entry starting 'model' or 'part'", entry)
+                raise lx.error(node.pos, f"a {META_TAG} entry starting 'model', 'part', "
+                               "'provenance' or 'note'", entry)
         return meta, node.pos
     return None
+
+
+def _declared_fapu(meta: dict, meta_pos: int, lx: _Lexer) -> dict[str, float]:
+    """``fapu.NAME=value`` words of the metadata's model entry (model units)."""
+    out = {}
+    for key, value in meta["model"].items():
+        if not key.startswith("fapu."):
+            continue
+        name = key.removeprefix("fapu.")
+        if name not in _FAPU_NAMES:
+            raise lx.error(meta_pos, f"a FAPU name in {_FAPU_NAMES}", name)
+        if not FLOAT.fullmatch(value) or not 0 < float(value) < math.inf:
+            raise lx.error(meta_pos, f"a finite positive distance for FAPU {name}", value)
+        out[name] = float(value)
+    return out
 
 
 def _apply_meta(meta: dict, meta_pos: int, raws: list[_RawPart], roles: list[str],
@@ -856,6 +972,10 @@ def _apply_meta(meta: dict, meta_pos: int, raws: list[_RawPart], roles: list[str
             raise lx.error(meta_pos, f"a part role in {PART_ROLES}", role)
         roles[i] = role
         names[i] = e.get("name", names[i])
+        follows = e.get("follows") or None
+        if follows not in FOLLOWS:
+            raise lx.error(meta_pos, f"follows in {FOLLOWS[1:]} for part {d}", str(follows))
+        raws[i].follows = follows
         if "pivot" in e:
             words = e["pivot"].split(",")
             if len(words) != 3 or not all(FLOAT.fullmatch(w) for w in words):
@@ -915,15 +1035,11 @@ def read_vrml(path: str | PathLike[str]) -> FaceModel:
         notes.append("skipped: " + ", ".join(f"{k} x{v}" for k, v in sorted(odd.items())))
     raws: list[_RawPart] = []
     taken: set[str] = set()
-    tex: dict[str, int] = {}
     for inst in instances:
-        raw = _build_part(inst, len(raws), lx, notes, taken, tex)
+        raw = _build_part(inst, len(raws), lx, notes, taken)
         if raw is not None:
             taken.add(raw.name)
             raws.append(raw)
-    if tex:
-        notes.append("texture coordinates parsed but not kept (Part has no UV field): "
-                     + ", ".join(f"{k} ({v} points)" for k, v in tex.items()))
     if not raws:
         raise ParseError(path, None, "at least one IndexedFaceSet with coordinates",
                          "none" if not instances else "only empty ones")
@@ -936,22 +1052,30 @@ def read_vrml(path: str | PathLike[str]) -> FaceModel:
     model_name = path.name.split(".")[0]
     pivots: list[np.ndarray | None] = [None] * len(raws)
     names = [r.name for r in raws]
+    declared: dict[str, float] = {}
+    provenance = None
     if found is not None:
         meta, meta_pos = found
         names, roles, pivots = _apply_meta(meta, meta_pos, raws, roles, lx)
         units = meta["model"].get("units", units)
         model_name = meta["model"].get("name", model_name)
+        declared = _declared_fapu(meta, meta_pos, lx)
         notes.append(f"names, roles and pivots from the {META_TAG} WorldInfo")
+        if meta["provenance"] or meta["notes"]:
+            # the model's own history, kept exactly so that write/read/write is byte-identical
+            provenance = Provenance(meta["provenance"].get("source", ""),
+                                    meta["provenance"].get("format", ""), tuple(meta["notes"]))
     else:
         notes.append("roles from names: " + ", ".join(
             f"{r.name}={role}" for r, role in zip(raws, roles, strict=True)))
     parts = [
         Part(nm, r.vertices, r.faces, role=role, pivot=pv, color=r.color,
-             vertex_colors=r.vertex_colors)
+             vertex_colors=r.vertex_colors, texcoords=r.texcoords, texture=r.texture,
+             follows=r.follows)
         for nm, r, role, pv in zip(names, raws, roles, pivots, strict=True)
     ]
-    return FaceModel(parts, name=model_name, units=units,
-                     provenance=Provenance(str(path), "vrml97", tuple(notes)))
+    return FaceModel(parts, name=model_name, units=units, declared_fapu=declared,
+                     provenance=provenance or Provenance(str(path), "vrml97", tuple(notes)))
 
 
 def _vrml_name(name: str, taken: set[str]) -> str:
@@ -1001,19 +1125,24 @@ def write_vrml(model: FaceModel, path: str | PathLike[str]) -> None:
         d = _vrml_name(p.name, taken)
         taken.add(d)
         defs.append(d)
+    fapu = "".join(f" fapu.{k}={float(v)!r}" for k, v in sorted(model.declared_fapu.items()))
     info = [f"{META_TAG} {_META_FORMAT}",
-            f"model name={_pct(model.name)} units={_pct(model.units)}"]
+            f"model name={_pct(model.name)} units={_pct(model.units)}{fapu}"]
     info += [
         f"part def={_pct(d)} name={_pct(p.name)} role={_pct(p.role)} "
         f"pivot={','.join(repr(v) for v in p.pivot.tolist())}"
+        + ("" if p.follows is None else f" follows={p.follows}")
         for d, p in zip(defs, model.parts.values(), strict=True)
     ]
+    prov = model.provenance
+    info.append(f"provenance source={_pct(prov.source)} format={_pct(prov.format)}")
+    info += [f"note text={_pct(n)}" for n in prov.notes]
     title = re.sub(r'["\\\x00-\x1f]', "_", model.name)
     out = [
         _HEADER,
         "# Written by mpeg4-face-workbench. WorldInfo info: after the tag, one",
         "# 'model' and one 'part' entry per IndexedFaceSet DEF, key=value words",
-        "# with percent-encoded values: names, units, roles, pivots (model units).",
+        "# with percent-encoded values (names, roles, pivots, FAPU...); then provenance.",
         "WorldInfo {",
         f"  title {_vrml_string(title)}",
         "  info [",
@@ -1025,6 +1154,8 @@ def write_vrml(model: FaceModel, path: str | PathLike[str]) -> None:
         mat = ("material Material { }" if p.color is None else
                "material Material { diffuseColor " + " ".join(repr(float(c)) for c in p.color)
                + " }")
+        if p.texture is not None:
+            mat += f" texture ImageTexture {{ url {_vrml_string(p.texture)} }}"
         out += [
             f"DEF {d} Transform {{",
             "  children [",
@@ -1045,8 +1176,21 @@ def write_vrml(model: FaceModel, path: str | PathLike[str]) -> None:
                 "        ] }",
             ]
         faces = "\n".join(f"          {a} {b} {c} -1" for a, b, c in p.faces.tolist())
-        out += ["        coordIndex ["] + ([faces] if faces else []) + [
-            "        ]",
+        out += ["        coordIndex ["] + ([faces] if faces else []) + ["        ]"]
+        if p.texcoords is not None:
+            # one texture coordinate per corner, in face order: exact and seam-proof
+            k = 3 * p.n_faces
+            corners = "\n".join(f"          {3 * i} {3 * i + 1} {3 * i + 2} -1"
+                                for i in range(p.n_faces))
+            out += [
+                "        texCoord TextureCoordinate { point [",
+                _rows(p.texcoords.reshape(k, 2), repr, indent="          "),
+                "        ] }",
+                "        texCoordIndex [",
+                *([corners] if corners else []),
+                "        ]",
+            ]
+        out += [
             "      }",
             "    }",
             "  ]",

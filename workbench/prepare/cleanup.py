@@ -534,6 +534,26 @@ def _merge_vertices(V0: np.ndarray, s: _State, tol: float | None,
     return _State(s.uid[keep], F[ok], s.fid[ok], s.src)
 
 
+def _texcoords(part: Part, s: _State) -> np.ndarray | None:
+    """Texture coordinates of the faces of ``s``: a surviving face keeps its corners'.
+
+    A face the clean-up made (a hole filling) takes, at each corner, the
+    coordinates its vertex has at a corner of an input face.
+    """
+    tc = part.texcoords
+    if tc is None:
+        return None
+    m0 = len(part.faces)
+    old = s.fid < m0
+    out = np.zeros((len(s.F), 3, 2))
+    out[old] = tc[s.fid[old]]
+    if (~old).any():
+        per_vertex = np.zeros((len(part.vertices), 2))
+        per_vertex[part.faces.reshape(-1)] = tc.reshape(-1, 2)
+        out[~old] = per_vertex[s.vid[s.F[~old]]]
+    return out
+
+
 def _small_components(s: _State, fraction: float) -> _State:
     labels = topology.connected_components(s.F, len(s.uid))
     if labels.max(initial=-1) < 1:
@@ -765,7 +785,8 @@ def clean(
             new_part = part
         else:
             vc = None if part.vertex_colors is None else part.vertex_colors[s.vid]
-            new_part = dataclasses.replace(part, vertices=V0[s.vid], faces=s.F, vertex_colors=vc)
+            new_part = dataclasses.replace(part, vertices=V0[s.vid], faces=s.F, vertex_colors=vc,
+                                           texcoords=_texcoords(part, s))
         parts[part.name] = new_part
         vmap = _vertex_map(s, F0, len(V0))
 
