@@ -67,8 +67,14 @@ def pose(
     points: PointsOpt = None,
     size: SizeOpt = "800x600",
     view: ViewOpt = View.front,
+    report: Annotated[
+        Path | None,
+        typer.Option("--report", help="Write per-part flipped triangles, moved vertices and "
+                     "largest displacement (model units) as JSON."),
+    ] = None,
 ) -> None:
     """Pose a model with FAP values and render it (e.g. --fap open_jaw=512)."""
+    from workbench import mpeg4
     from workbench.animation.rig import build_rig
     from workbench.datasets import resolve_model
     from workbench.view.render import render_model
@@ -78,12 +84,38 @@ def pose(
     frame = _frame_from_options(fap or [], viseme, expression)
     rig = build_rig(m)
     mot = rig.motion(frame)
-    render_model(m, output, size=wh, view=view.value, vertices=rig.pose(mot))
+    posed = rig.pose(mot)
+    render_model(m, output, size=wh, view=view.value, vertices=posed)
     for n in getattr(mot, "ignored", ()) or ():
-        out.print(
-            f"[yellow]FAP {n} has no effect on {m.name} (its feature point is missing)[/yellow]"
-        )
+        out.print(f"[yellow]FAP {n} ({mpeg4.fap(n).name}) has no effect on {m.name}: "
+                  f"{_why_unsupported(rig.kinematics.unsupported[n])}[/yellow]")
+    if report is not None:
+        _write_pose_report(report, m, posed)
+        out.print(f"wrote {report}")
     out.print(f"wrote {output}")
+
+
+def _why_unsupported(reason: str) -> str:
+    """The kinematics' reason a FAP does nothing, said as what the model is missing."""
+    unit, sep, problem = reason.partition(" unmeasured: ")
+    if sep:  # the FAPU, not the feature point, is what is missing
+        return (f"its unit {unit} cannot be measured on the feature points ({problem}) and "
+                "the model declares no such FAPU")
+    return reason
+
+
+def _write_pose_report(path: Path, model, posed) -> None:
+    """``{"parts": {NAME: {flipped_triangles, moved_vertices, max_displacement}}}``."""
+    import json
+
+    from workbench.animation.quality import pose_changes
+    from workbench.atomic import atomic_write
+
+    changes = pose_changes(model, posed)
+    with atomic_write(path) as fh:
+        json.dump({"model": model.name, "units": model.units,
+                   "parts": {k: v.as_dict() for k, v in changes.items()}}, fh, indent=2)
+        fh.write("\n")
 
 
 @app.command()
