@@ -56,6 +56,9 @@ SPEECH_OWNED = tuple(f for ch in ("open", "jaw", "protrusion", "tongue")
                      for f in co.CHANNELS[ch])
 #: FAPs where speech and expression add (the mouth corners: a smile while talking).
 SHARED = co.CHANNELS["width"]
+#: Silence the stream ends with (ms): the audio is padded so that the face relaxes to neutral
+#: after the last phoneme even when espeak-ng stops right after it.
+TAIL_MS = 200.0
 #: Longest text accepted, characters (espeak-ng itself has no limit; this keeps the FAP
 #: stream of one call in memory comfortably).
 MAX_TEXT = 20000
@@ -245,6 +248,30 @@ def with_expression(speech: np.ndarray, expression: ExpressionParam | None) -> n
     return out
 
 
+def with_tail(audio: np.ndarray, sample_rate: int, units: Sequence[TimedUnit]) -> np.ndarray:
+    """The audio padded with silence so that it ends :data:`TAIL_MS` after the last phoneme.
+
+    Parameters
+    ----------
+    audio
+        (n,) int16 samples.
+    sample_rate
+        Samples per second.
+    units
+        The timed units (ms); pauses do not count as phonemes.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``audio`` itself when it already ends in that much silence, else a padded copy.
+    """
+    last = max((u.end_ms for u in units if not u.is_pause), default=0.0)
+    want = int(np.ceil((last + TAIL_MS) * sample_rate / 1000.0))
+    if want <= len(audio):
+        return audio
+    return np.concatenate([audio, np.zeros(want - len(audio), dtype=audio.dtype)])
+
+
 @functools.cache
 def _ranges() -> tuple[np.ndarray, np.ndarray]:
     lo, hi = np.zeros(co.SLOTS), np.zeros(co.SLOTS)
@@ -379,9 +406,10 @@ def say(model: FaceModel | str | None, text: str, lang: str = "en", fps: float =
 
         model = resolve_model(model)
     units, synthesis = phonemes(text, lang, rate)
-    times = co.frame_times(synthesis.duration_ms, fps)
-    speech = speech_tracks(units, times, synthesis.duration_ms, closed_lips(model), fps,
-                           coarticulation)
+    audio = with_tail(synthesis.audio, synthesis.sample_rate, units)
+    duration = 1000.0 * len(audio) / synthesis.sample_rate
+    times = co.frame_times(duration, fps)
+    speech = speech_tracks(units, times, duration, closed_lips(model), fps, coarticulation)
     values = with_expression(speech, expr)
     lo, hi = _ranges()
     values = np.clip(np.rint(values), lo, hi) + 0.0  # integers, as the standard writes them
@@ -393,4 +421,4 @@ def say(model: FaceModel | str | None, text: str, lang: str = "en", fps: float =
     for a in (times, values, mask):
         a.setflags(write=False)
     return Utterance(text.strip(), lang, synthesis.voice, float(fps), coarticulation, expr,
-                     tuple(units), times, values, mask, synthesis.audio, synthesis.sample_rate)
+                     tuple(units), times, values, mask, audio, synthesis.sample_rate)

@@ -12,10 +12,11 @@ The engine is a process-wide singleton (espeak-ng keeps global state), initialis
 never terminated: ``espeak_Terminate`` hangs in synchronous mode (stack.md §Speech), and
 the library is released with the process. Calls are serialised by a lock.
 
-Repeatability: within one process, speaking the same text again may shift the audio's end
-and a few phoneme boundaries by a fraction of a millisecond (espeak-ng carries state from
-one text to the next; ``espeak_ng_SetRandSeed`` does not reset it). The sequence is the same
-in every process.
+Repeatability: espeak-ng carries state from one text to the next (its pitch flutter runs
+on), so speaking a text again after others may shift the audio's end and a few phoneme
+boundaries by a fraction of a millisecond (``espeak_ng_SetRandSeed`` does not reset it).
+:func:`synthesize` therefore keeps its last :data:`CACHE_SIZE` results: within a process the
+same text, voice and rate give the same samples and times.
 """
 
 from __future__ import annotations
@@ -195,6 +196,7 @@ class _Engine:
             audio = (np.concatenate(self._blocks) if self._blocks
                      else np.zeros(0, dtype=np.int16))
             events, self._blocks, self._events = self._events, [], []
+        audio.setflags(write=False)
         return Synthesis(text, voice, self.sample_rate, audio,
                          _timed(events, len(audio), self.sample_rate))
 
@@ -217,12 +219,17 @@ def _timed(events: list[tuple[str, int, int]], n_samples: int, rate: int
     return tuple(out)
 
 
+#: How many recent syntheses :func:`synthesize` keeps (repeatable results, cheap repeats).
+CACHE_SIZE = 32
+
+
 @functools.cache
 def engine() -> _Engine:
     """The process-wide espeak-ng engine (loaded and initialised on first use)."""
     return _Engine()
 
 
+@functools.lru_cache(maxsize=CACHE_SIZE)
 def synthesize(text: str, voice: str, rate: int | None = None) -> Synthesis:
     """Speak ``text`` with an espeak-ng voice, keeping the audio and the phoneme timing.
 
@@ -239,6 +246,8 @@ def synthesize(text: str, voice: str, rate: int | None = None) -> Synthesis:
     Returns
     -------
     Synthesis
+        The same object for the same arguments while it is among the last
+        :data:`CACHE_SIZE` calls (its audio array is read-only).
 
     Raises
     ------
