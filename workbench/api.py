@@ -43,7 +43,8 @@ class Workbench:
     faps
         Current FAP values ``{name_or_number: value}`` in FAPU.
     **rig_options
-        Passed to :func:`workbench.animation.rig.build_rig` (``depth``, ``margin``...).
+        Passed to :func:`workbench.animation.rig.build_rig` (``depth``, ``margin``...), or
+        ``method="paper"`` (a deformation method, :mod:`workbench.methods`) with its parameters.
     """
 
     def __init__(

@@ -84,6 +84,8 @@ def show(
     points: PointsOpt = None,
     size: SizeOpt = "800x600",
     view: ViewOpt = View.front,
+    method: Annotated[str, typer.Option(
+        "--method", help="Deformation method of the rigs (see facewb methods).")] = "workbench",
 ) -> None:
     """Render any plugin's layer offscreen to a PNG."""
     from workbench.api import Workbench
@@ -96,7 +98,8 @@ def show(
     by_name = {q.name: q for q in p.parameters}
     params = {k: (by_name[k].parse(v) if k in by_name else v) for k, v in given.items()}
     models = [resolve_model(model, points)] + ([resolve_model(other)] if other else [])
-    wb = Workbench(*models, faps=fap_values(fap or []) or None)
+    wb = Workbench(*models, faps=fap_values(fap or []) or None,
+                   **({} if method == "workbench" else {"method": method}))
     layer = wb.layer(plugin, **params)
     from workbench.view.render import layer_image, write_png
 
@@ -131,6 +134,7 @@ def compare(
         points=None,
         size=size,
         view=view,
+        method="workbench",
     )
 
 

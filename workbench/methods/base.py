@@ -28,7 +28,8 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from workbench.animation.rig import Rig, build_rig
+from workbench.animation import rig as rig_module
+from workbench.animation.rig import Rig
 from workbench.errors import FeaturePointError, WorkbenchError
 from workbench.model import FaceModel
 
@@ -172,7 +173,7 @@ def base_rig(model: FaceModel) -> Rig:
     if entry is None or entry[0] is not model:
         if len(_BASE) >= _BASE_KEEP:
             _BASE.pop(next(iter(_BASE)))
-        entry = (model, build_rig(model))
+        entry = (model, rig_module.build_rig(model))
         _BASE[id(model)] = entry
     return entry[1]
 

@@ -36,7 +36,9 @@ class Session:
     selected_fp
         The selected feature point id, the default of plugins' ``fp`` parameters.
     rig_options
-        Keyword arguments for :func:`workbench.animation.rig.build_rig` (depth, margin...).
+        Keyword arguments for :func:`workbench.animation.rig.build_rig` (depth, margin...);
+        ``method`` names a deformation method instead (:func:`workbench.methods.build`,
+        default ``"workbench"``: today's rig), the other options then being its parameters.
     """
 
     models: tuple[FaceModel, ...]
@@ -71,9 +73,7 @@ class Session:
         # collected model's id may be reused by a new one that must not get its rig.
         entry = self._rigs.get(key)
         if entry is None or entry[0] is not model:
-            from workbench.animation.rig import build_rig
-
-            entry = (model, build_rig(model, **self.rig_options))
+            entry = (model, _build_rig(model, dict(self.rig_options)))
             self._rigs[key] = entry
         return entry[1]
 
@@ -91,3 +91,15 @@ class Session:
         new = dataclasses.replace(self, **changes)
         object.__setattr__(new, "_rigs", dict(self._rigs))
         return new
+
+
+def _build_rig(model: FaceModel, options: dict[str, Any]):
+    """Today's rig with ``build_rig`` options, or the rig of a named deformation method."""
+    method = options.pop("method", "workbench")
+    if method == "workbench":
+        from workbench.animation.rig import build_rig
+
+        return build_rig(model, **options)
+    from workbench.methods import build
+
+    return build(model, method, **options)
