@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import warnings
 from pathlib import Path
 from typing import Annotated, Any
@@ -133,15 +132,16 @@ def animate(
     view: ViewOpt = View.front,
 ) -> None:
     """Play a .fap file on a model into an MP4 video or PNG frames (with a progress bar)."""
-    from workbench.animation.fap import iter_held, iter_timed
+    from workbench.animation.fap import check_fps, iter_held, iter_timed
     from workbench.animation.fapfile import open_fap
     from workbench.animation.rig import build_rig
     from workbench.datasets import resolve_model
+    from workbench.interrupts import checked
     from workbench.view.render import animate as run_animate
 
     wh = size_of(size)
-    if fps is not None and not (math.isfinite(fps) and 0 < fps <= 1000):
-        raise WorkbenchError(f"--fps {fps}: give a frame rate between 0 and 1000 frames/s")
+    if fps is not None and check_fps(fps):
+        raise WorkbenchError(f"--fps {fps:g}: give {check_fps(fps)}")
     m = resolve_model(model, points)
     rig = build_rig(m)
     shown = 0
@@ -161,7 +161,8 @@ def animate(
                           "(--fps sets another)", stacklevel=1)
         run_animate(
             rig,
-            counted(iter_timed(iter_held(reader))),
+            # checked: a Ctrl-C that VTK swallowed in a callback stops the next frame
+            checked(counted(iter_timed(iter_held(reader)))),
             output,
             fps=rate,
             size=wh,
@@ -235,7 +236,8 @@ def fap_info(
     version = d["version"] or "unknown (no header)"
     fps = "unknown fps" if d["fps"] is None else f"{d['fps']:g} fps"
     out.print(
-        f"[bold]{file}[/bold]: version {version}, name {d['name']!r}, {fps}, {d['n_frames']} frames"
+        f"{file}: version {version}, name {d['name']!r}, {fps}, {d['n_frames']} frames",
+        markup=False,
     )
     out.print(f"masked FAPs: {_ranges(d['masked'])}")
     if d.get("ranges"):
@@ -246,7 +248,7 @@ def fap_info(
             t.add_row(str(num), mpeg4.fap(int(num)).name, f"{lo:g}", f"{hi:g}")
         out.print(t)
     for w in d.get("warnings", []):
-        out.print(f"[yellow]warning: {w}[/yellow]")
+        out.print(f"warning: {w}", style="yellow", markup=False, highlight=False)
 
 
 def _ranges(nums: list[int]) -> str:

@@ -9,6 +9,7 @@ are imported inside the commands that need them, so ``facewb --help`` stays fast
 from __future__ import annotations
 
 import json
+import signal
 import sys
 import warnings
 from enum import Enum
@@ -19,6 +20,7 @@ import typer
 from rich.console import Console
 
 from workbench.errors import WorkbenchError
+from workbench.interrupts import received, stop_on_signals
 
 app = typer.Typer(
     name="facewb",
@@ -27,8 +29,14 @@ app = typer.Typer(
     add_completion=False,
     pretty_exceptions_enable=False,
 )
-out = Console()
-err = Console(stderr=True)
+# emoji=False: ":100:" in a file name or a line of a file is text, not an emoji code.
+# Errors and warnings also print with markup off (see main, _show_warning): what
+# they quote from files and paths comes out literally.
+out = Console(emoji=False)
+err = Console(stderr=True, emoji=False)
+
+#: Largest picture side ``--size`` accepts, pixels (a 100000x100000 window aborts VTK).
+MAX_SIDE = 8192
 
 ModelArg = Annotated[
     str | None,
@@ -37,7 +45,8 @@ ModelArg = Annotated[
 PointsOpt = Annotated[
     Path | None, typer.Option("--points", help="Feature-point file (.fp.json or Xface .fdp).")
 ]
-JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON document.")]
+# metavar "": a flag takes no value (typer would show "<bool>", inviting "--json true").
+JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON document.", metavar="")]
 SizeOpt = Annotated[str, typer.Option("--size", help="WIDTHxHEIGHT in pixels.")]
 FapOpt = Annotated[
     list[str] | None, typer.Option("--fap", help="FAP value NAME_OR_NUMBER=VALUE (FAPU).")
@@ -65,9 +74,12 @@ def size_of(text: str) -> tuple[int, int]:
     from workbench.view.render import parse_size
 
     try:
-        return parse_size(text)
+        w, h = parse_size(text)
     except ValueError as exc:
-        raise WorkbenchError(str(exc)) from None
+        raise WorkbenchError(f"--size: {exc}") from None
+    if max(w, h) > MAX_SIDE:
+        raise WorkbenchError(f"--size {text}: at most {MAX_SIDE} pixels a side")
+    return w, h
 
 
 def print_json(obj: Any) -> None:
@@ -81,7 +93,11 @@ def fmt(x: float | None, digits: int = 4) -> str:
 
 
 def fap_values(pairs: list[str]) -> dict[str, float]:
-    """``--fap NAME_OR_NUMBER=VALUE`` options as ``{name: value in FAPU}``."""
+    """``--fap NAME_OR_NUMBER=VALUE`` options as ``{name: value in FAPU}``.
+
+    A value beyond its FAP's standard range (in magnitude) warns; one beyond
+    100 times that range, or not finite, is refused naming the option.
+    """
     values: dict[str, float] = {}
     for pair in pairs:
         key, sep, value = pair.partition("=")
@@ -91,26 +107,79 @@ def fap_values(pairs: list[str]) -> dict[str, float]:
             sep = ""
         if not sep:
             raise WorkbenchError(f"--fap takes NAME_OR_NUMBER=VALUE (in FAPU), got {pair!r}")
+        _check_fap_value(pair, key.strip(), values[key.strip()])
     return values
+
+
+def _check_fap_value(pair: str, key: str, value: float) -> None:
+    import numpy as np
+
+    from workbench import mpeg4
+    from workbench.animation.fap import (
+        FIRST_LOW_LEVEL,
+        REFUSE_FACTOR,
+        range_text,
+        standard_extent,
+    )
+
+    try:
+        k = mpeg4.fap(key).number
+    except (WorkbenchError, LookupError, ValueError):
+        raise WorkbenchError(f"--fap {pair}: unknown FAP {key!r} (facewb standard faps lists "
+                             "them)") from None
+    if k < FIRST_LOW_LEVEL:
+        raise WorkbenchError(f"--fap {pair}: FAP {k} is high-level; set it with --viseme or "
+                             "--expression")
+    extent = standard_extent()[k]
+    if not np.isfinite(value) or abs(value) > REFUSE_FACTOR * extent:
+        raise WorkbenchError(f"--fap {pair}: give a finite value within {REFUSE_FACTOR:g}x the "
+                             f"standard's range ({range_text(k)})")
+    if abs(value) > extent:
+        warnings.warn(f"--fap {pair}: outside the standard's range ({range_text(k)}); "
+                      "applied as given", stacklevel=3)
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
     # soft_wrap: one line whatever the terminal width, so logs and grep see it whole.
-    err.print(f"facewb: warning: {message}", markup=False, highlight=False, soft_wrap=True)
+    _say(f"facewb: warning: {message}")
+
+
+def _say(text: str) -> None:
+    """One line on stderr, printed literally (no markup, no emoji codes, no highlighting)."""
+    err.print(text, markup=False, emoji=False, highlight=False, soft_wrap=True)
+
+
+def _interrupted(signum: int) -> SystemExit:
+    _say(f"facewb: interrupted by {signal.Signals(signum).name}: stopped; outputs not replaced")
+    return SystemExit(128 + signum)
 
 
 def main() -> None:
-    """Console entry point: errors become one line on stderr and exit code 2."""
+    """Console entry point: errors become one line on stderr and exit code 2.
+
+    Ctrl-C and SIGTERM stop the command (temporary files removed, existing
+    outputs untouched, :mod:`workbench.interrupts`) with exit code 130 / 143.
+    """
     warnings.showwarning = _show_warning
-    try:
-        app()
-    except WorkbenchError as exc:
-        err.print(f"facewb: error: {exc}", markup=False, highlight=False, soft_wrap=True)
-        raise SystemExit(2) from None
-    except OSError as exc:
-        where = f"{exc.filename}: " if exc.filename else ""
-        err.print(f"facewb: error: {where}{exc.strerror or exc}", markup=False,
-                  highlight=False, soft_wrap=True)
-        raise SystemExit(2) from None
+    with stop_on_signals():
+        try:
+            app()
+        except KeyboardInterrupt:
+            raise _interrupted(received() or signal.SIGINT) from None
+        except SystemExit:
+            if received():  # click turns KeyboardInterrupt into "Aborted!" and exit 1
+                raise _interrupted(received()) from None
+            raise
+        except WorkbenchError as exc:
+            if received():  # e.g. ffmpeg died of the same Ctrl-C first
+                raise _interrupted(received()) from None
+            _say(f"facewb: error: {exc}")
+            raise SystemExit(2) from None
+        except OSError as exc:
+            if received():
+                raise _interrupted(received()) from None
+            where = f"{exc.filename}: " if exc.filename else ""
+            _say(f"facewb: error: {where}{exc.strerror or exc}")
+            raise SystemExit(2) from None
 
 
