@@ -44,22 +44,29 @@ class SurfaceDistance:
     """Geodesic distances over one mesh from any vertex, model units.
 
     The heat method (libigl) factorises the mesh once and then solves per source in
-    milliseconds; where its precomputation fails (CANDIDE-3's 113-vertex mask) libigl's exact
-    distance is used (:func:`workbench.geometry.regions.geodesic_distance`), cheap on meshes
-    that small.
+    milliseconds. Vertices no triangle uses (Greta has 8) would make its Laplacian singular:
+    it runs on the used ones and the others are at infinity. Where the precomputation still
+    fails (CANDIDE-3's 113-vertex mask) libigl's exact distance is used
+    (:func:`workbench.geometry.regions.geodesic_distance`), cheap on meshes that small.
     """
 
     def __init__(self, V: np.ndarray, F: np.ndarray) -> None:
         import igl
 
         self.V, self.F = np.ascontiguousarray(V, dtype=np.float64), F
+        self.used = np.unique(F)
+        index = np.full(len(V), -1, dtype=np.int64)
+        index[self.used] = np.arange(len(self.used))
+        self._index = index
+        sub = self.V[self.used]
+        G = index[F]
         # Zero-area triangles carry no surface but break libigl's solvers.
-        area2 = np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)
-        good = np.ascontiguousarray(F[area2 > 1e-24 * float(np.ptp(V, axis=0).max()) ** 4],
-                                    dtype=np.int64)
+        area2 = np.linalg.norm(np.cross(sub[G[:, 1]] - sub[G[:, 0]], sub[G[:, 2]] - sub[G[:, 0]]),
+                               axis=1)
+        good = np.ascontiguousarray(G[area2 > 1e-24 * float(np.ptp(sub, axis=0).max()) ** 4])
         self._heat = igl.HeatGeodesicsData()
         try:
-            igl.heat_geodesics_precompute(self.V, good, self._heat)
+            igl.heat_geodesics_precompute(np.ascontiguousarray(sub), good, self._heat)
         except RuntimeError:
             self._heat = None
 
@@ -69,13 +76,18 @@ class SurfaceDistance:
         return "exact" if self._heat is None else "heat"
 
     def __call__(self, v: int) -> np.ndarray:
-        """(n,) distances from vertex ``v`` (0 there)."""
+        """(n,) distances from vertex ``v`` (0 there, infinity where unreachable)."""
         if self._heat is None:
             return regions.geodesic_distance(self.V, self.F, v, method="exact")
         import igl
 
-        d = np.asarray(igl.heat_geodesics_solve(self._heat, np.array([v], dtype=np.int64)))
-        return np.maximum(d, 0.0)  # the solve shifts the source to 0; rounding leaves -eps
+        out = np.full(len(self.V), np.inf)
+        if self._index[v] < 0:
+            out[v] = 0.0
+            return out
+        d = igl.heat_geodesics_solve(self._heat, np.array([self._index[v]], dtype=np.int64))
+        out[self.used] = np.maximum(np.asarray(d), 0.0)  # rounding leaves -eps at the source
+        return out
 
 
 def geodesic_weights(model: FaceModel, base: Rig, radius: float = DEFAULT_RADIUS
