@@ -1,10 +1,13 @@
-"""The sibson-weights plugin: the rig's weight field and the partition-of-unity check field.
+"""The sibson-weights plugin: the rig's weight field, the raw Sibson coordinate field, their
+difference, and the partition-of-unity check field.
 
 Oracles: the rig itself for the weight field (the layer must show exactly
 ``rig.weights(fp)``), the Lagrange property at the feature point's vertex, and
-the analytic properties of Sibson coordinates for the check field: they sum to
-one and reproduce the query positions. That the check field uses the rig's own
-sites is checked through the rig's operator: a feature point never moves a
+the analytic properties of Sibson coordinates for the coordinate and check
+fields: they are 1 at their own site and 0 at the others, sum to one and
+reproduce the query positions, computed here independently with
+``sibson_coordinates`` on the rig's sites. That the check field uses the rig's
+own sites is checked through the rig's operator: a feature point never moves a
 vertex outside the support of its Sibson coordinate.
 """
 
@@ -45,7 +48,7 @@ def field(layer, name):
 def test_weight_field_is_the_rigs_weight(plugin, sessions, fp):
     session = sessions["generic-a"]
     layer = run(plugin, session, fp=fp)
-    w = field(layer, f"weight of {fp}")
+    w = field(layer, f"rig weight of {fp}")
     rig = session.rig()
     assert np.array_equal(w, rig.weights(fp))
     model = session.model
@@ -60,7 +63,37 @@ def test_weight_field_is_the_rigs_weight(plugin, sessions, fp):
 def test_weight_field_follows_the_selected_point(plugin, sessions):
     session = sessions["generic-a"].replace(selected_fp="3.1")
     layer = run(plugin, session)
-    assert np.array_equal(field(layer, "weight of 3.1"), session.rig().weights("3.1"))
+    assert np.array_equal(field(layer, "rig weight of 3.1"), session.rig().weights("3.1"))
+
+
+@pytest.mark.parametrize("fp", ["2.3", "5.1"])
+def test_sibson_field_is_the_raw_coordinate_and_difference_the_rest(plugin, sessions, fp):
+    session = sessions["generic-b"]
+    model, rig = session.model, session.rig()
+    V = model.skin.vertices
+    v = model.feature_point(fp).vertex
+    j = int(np.argmin(np.linalg.norm(rig.sites - V[v], axis=1)))  # the site at its vertex
+    expected = sibson_coordinates(rig.sites, V).tocsc()[:, [j]].toarray().ravel()
+    s = field(run(plugin, session, fp=fp, field="sibson"), f"Sibson coordinate of {fp}")
+    np.testing.assert_allclose(s, expected, rtol=0, atol=1e-12)
+    # Lagrange property: 1 at its own site, 0 at every other skin site's vertex
+    assert s[v] == pytest.approx(1.0, abs=1e-12)
+    others = {p.vertex for p in model.feature_points.values()
+              if p.part == model.skin.name and p.vertex != v}
+    assert np.abs(s[sorted(others)]).max() <= 1e-12
+    d = field(run(plugin, session, fp=fp, field="difference"),
+              f"rig weight - Sibson coordinate of {fp}")
+    np.testing.assert_array_equal(d, rig.weights(fp) - s)
+
+
+def test_difference_shows_what_the_issue_measured(plugin, sessions):
+    # issue 14: on generic-b the rig weight of 2.3 exceeds its Sibson coordinate by 0.66
+    layer = run(plugin, sessions["generic-b"], fp="2.3", field="difference")
+    d = field(layer, "rig weight - Sibson coordinate of 2.3")
+    assert d.max() == pytest.approx(0.659, abs=0.005)
+    assert "max 0.659" in layer.notes[0]
+    lm = layer.meshes[0]
+    assert lm.cmap == "RdBu_r" and lm.clim == (-np.abs(d).max(), np.abs(d).max())
 
 
 @pytest.mark.parametrize("name", ["generic-a", "generic-b"])
@@ -138,8 +171,19 @@ def test_renders_default_song(plugin, third_party, image_regression):
     image_regression(f"{PLUGIN}-song-default", image)
 
 
-def test_renders_cheek_point(plugin, sessions, image_regression):
-    # the gallery's picture: a region on open skin, with its smooth border
+@pytest.mark.parametrize("what", ["point", "sibson", "difference"])
+def test_renders_cheek_point(plugin, sessions, what, image_regression):
+    # the gallery's picture: a region on open skin, with its smooth border; beside it the
+    # raw coordinate reaching past the region, and where the rig differs from it
     session = sessions["generic-b"]
-    image = layer_image(run(plugin, session, fp="5.1"), session.models, SIZE, "three-quarter")
-    image_regression(f"{PLUGIN}-generic-b-cheek", image)
+    layer = run(plugin, session, fp="5.1", field=what)
+    image = layer_image(layer, session.models, SIZE, "three-quarter")
+    image_regression(f"{PLUGIN}-generic-b-cheek" + ("" if what == "point" else f"-{what}"),
+                     image)
+
+
+def test_renders_lower_lip_difference(plugin, sessions, image_regression):
+    session = sessions["generic-b"]
+    layer = run(plugin, session, fp="2.3", field="difference")
+    image_regression(f"{PLUGIN}-generic-b-2.3-difference",
+                     layer_image(layer, session.models, SIZE, "front"))
