@@ -8,23 +8,30 @@ Event type 7 (``espeakEVENT_PHONEME``) carries the phoneme mnemonic in ``id.stri
 its position in the audio (``sample``, a sample index; ``audio_position`` is the same in
 whole ms).
 
-The engine is a process-wide singleton (espeak-ng keeps global state), initialised once and
-never terminated: ``espeak_Terminate`` hangs in synchronous mode (stack.md §Speech), and
-the library is released with the process. Calls are serialised by a lock.
-
-Repeatability: espeak-ng carries state from one text to the next (its pitch flutter runs
-on), so speaking a text again after others may shift the audio's end and a few phoneme
-boundaries by a fraction of a millisecond (``espeak_ng_SetRandSeed`` does not reset it).
-:func:`synthesize` therefore keeps its last :data:`CACHE_SIZE` results: within a process the
-same text, voice and rate give the same samples and times.
+Repeatability: espeak-ng keeps state from one text to the next in function statics of its
+wave generator (the pitch-flutter index among them) that nothing resets, so a text spoken
+after others comes out a few samples longer or shorter, its phoneme boundaries shifted by up
+to a millisecond. The engine therefore lives in a helper process that initialises espeak-ng
+and never speaks: every text is spoken by a fresh fork of it, from the same pristine state,
+so the same text, voice and rate always give the same samples and times (in every process).
+Where ``os.fork`` does not exist the engine runs in-process instead (not repeatable). The
+library is never terminated: ``espeak_Terminate`` hangs in synchronous mode (stack.md
+§Speech); it goes with its process. Calls are serialised by a lock.
 """
 
 from __future__ import annotations
 
+import atexit
 import ctypes
 import functools
+import os
+import socket
+import subprocess
+import sys
 import threading
 from dataclasses import dataclass
+from multiprocessing.connection import Connection
+from pathlib import Path
 
 import numpy as np
 
@@ -178,7 +185,9 @@ class _Engine:
             i += 1
         return 0  # 0 = go on synthesising
 
-    def speak(self, text: str, voice: str, rate: int | None) -> Synthesis:
+    def speak(self, text: str, voice: str, rate: int | None
+              ) -> tuple[np.ndarray, list[tuple[str, int, int]]]:
+        """Samples and raw (mnemonic, sample, text position) events of one text."""
         with self.lock:
             if self.lib.espeak_SetVoiceByName(voice.encode()) != 0:
                 raise TtsError(f"espeak-ng voice {voice!r} failed to load")
@@ -196,9 +205,90 @@ class _Engine:
             audio = (np.concatenate(self._blocks) if self._blocks
                      else np.zeros(0, dtype=np.int16))
             events, self._blocks, self._events = self._events, [], []
-        audio.setflags(write=False)
-        return Synthesis(text, voice, self.sample_rate, audio,
-                         _timed(events, len(audio), self.sample_rate))
+        return audio, events
+
+
+def _serve(fd: int) -> None:
+    """The helper process: a pristine engine; each request is spoken by a fork of it.
+
+    Requests are ``(text, voice, rate)``; replies ``("ok", audio, events)`` or
+    ``("error", message)``, sent by the fork, or by the helper when the fork died.
+    """
+    conn = Connection(fd)
+    try:
+        eng = _Engine()
+    except TtsError as exc:
+        conn.send(("error", str(exc)))
+        return
+    conn.send(("ready", eng.sample_rate))
+    while True:
+        try:
+            request = conn.recv()
+        except (EOFError, OSError):
+            return
+        pid = os.fork()
+        if pid == 0:  # pragma: no cover - runs in the fork
+            code = 0
+            try:
+                conn.send(("ok", *eng.speak(*request)))
+            except TtsError as exc:
+                conn.send(("error", str(exc)))
+            except BaseException:
+                code = 1
+            finally:
+                os._exit(code)
+        _, status = os.waitpid(pid, 0)
+        if status != 0:
+            conn.send(("error", f"espeak-ng crashed speaking {request[0]!r} (status {status})"))
+
+
+class _Helper:
+    """The main process's end of the helper: start it, send texts, receive what it spoke."""
+
+    #: Seconds to wait for the helper to start and for one text.
+    TIMEOUT = 120.0
+
+    def __init__(self) -> None:
+        ours, theirs = socket.socketpair()
+        root = str(Path(__file__).resolve().parents[2])  # the folder holding `workbench`
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+            [root, *filter(None, [os.environ.get("PYTHONPATH")])]))
+        code = f"from workbench.speech.tts import _serve; _serve({theirs.fileno()})"
+        self.process = subprocess.Popen([sys.executable, "-c", code], pass_fds=(theirs.fileno(),),
+                                        stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                        env=env)
+        theirs.close()
+        self.conn = Connection(ours.detach())
+        self.lock = threading.Lock()
+        kind, value = self._reply()
+        if kind != "ready":
+            raise TtsError(value)
+        self.sample_rate = int(value)
+        atexit.register(self.close)
+
+    def _reply(self) -> tuple:
+        if not self.conn.poll(self.TIMEOUT):
+            raise TtsError("espeak-ng did not answer (helper process timed out)")
+        try:
+            return self.conn.recv()
+        except (EOFError, OSError) as exc:
+            raise TtsError(f"the espeak-ng helper process ended ({exc or 'no reply'})") from None
+
+    def speak(self, text: str, voice: str, rate: int | None
+              ) -> tuple[np.ndarray, list[tuple[str, int, int]]]:
+        with self.lock:
+            self.conn.send((text, voice, rate))
+            reply = self._reply()
+        if reply[0] != "ok":
+            raise TtsError(reply[1])
+        return reply[1], reply[2]
+
+    def close(self) -> None:
+        self.conn.close()
+        try:
+            self.process.wait(timeout=5)
+        except subprocess.TimeoutExpired:  # pragma: no cover
+            self.process.kill()
 
 
 #: espeak-ng's default speaking rate, words per minute.
@@ -219,17 +309,13 @@ def _timed(events: list[tuple[str, int, int]], n_samples: int, rate: int
     return tuple(out)
 
 
-#: How many recent syntheses :func:`synthesize` keeps (repeatable results, cheap repeats).
-CACHE_SIZE = 32
-
-
 @functools.cache
-def engine() -> _Engine:
-    """The process-wide espeak-ng engine (loaded and initialised on first use)."""
-    return _Engine()
+def engine() -> _Helper | _Engine:
+    """The espeak-ng engine: the forking helper process (started on first use), or the
+    library in this process where ``os.fork`` does not exist."""
+    return _Helper() if hasattr(os, "fork") else _Engine()
 
 
-@functools.lru_cache(maxsize=CACHE_SIZE)
 def synthesize(text: str, voice: str, rate: int | None = None) -> Synthesis:
     """Speak ``text`` with an espeak-ng voice, keeping the audio and the phoneme timing.
 
@@ -246,12 +332,15 @@ def synthesize(text: str, voice: str, rate: int | None = None) -> Synthesis:
     Returns
     -------
     Synthesis
-        The same object for the same arguments while it is among the last
-        :data:`CACHE_SIZE` calls (its audio array is read-only).
+        The same samples and times for the same arguments, every time.
 
     Raises
     ------
     TtsError
         The library cannot be loaded, the voice fails to load or synthesis fails.
     """
-    return engine().speak(text, voice, rate)
+    eng = engine()
+    audio, events = eng.speak(text, voice, rate)
+    audio.setflags(write=False)
+    return Synthesis(text, voice, eng.sample_rate, audio,
+                     _timed(events, len(audio), eng.sample_rate))
