@@ -126,3 +126,13 @@ def test_bad_input_is_one_clear_error(text, lang, fragment):
     with pytest.raises(SpeechError) as info:
         phonemes(text, lang)
     assert fragment in str(info.value)
+
+
+def test_the_same_text_speaks_the_same_after_others():
+    from workbench.speech.tts import synthesize
+
+    first = synthesize("Bob may pay Pam", "en")
+    synthesize("Something else entirely, to move espeak-ng's state on.", "en")
+    synthesize("你好", "cmn")
+    again = synthesize("Bob may pay Pam", "en")
+    assert np.array_equal(first.audio, again.audio) and first.phonemes == again.phonemes
