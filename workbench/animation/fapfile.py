@@ -58,6 +58,7 @@ from __future__ import annotations
 
 import os
 import re
+import stat
 import warnings
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import replace
@@ -185,6 +186,9 @@ class FapReader:
         self._max_gap = max_gap_frames(None)  # until the header gives the rate
         self._extent = standard_extent()
         try:
+            if not stat.S_ISREG(os.stat(self.path).st_mode):  # /dev/zero: one endless line
+                raise ParseError(self.path, None, "a regular .fap file",
+                                 "a device, pipe or folder")
             self._fh: IO[str] = open(
                 self.path, encoding="utf-8-sig", errors="replace", newline=None
             )

@@ -656,7 +656,8 @@ def build_rig(
         raise WorkbenchError(f"metric must be 'length' or 'hops', got {metric!r}")
     if not model.feature_points:
         raise FeaturePointError(
-            f"model {model.name!r} has no feature points: FAPs act through them, so there is "
+            f"{model.provenance.source or model.name}: model {model.name!r} has no feature "
+            "points: FAPs act through them, so there is "
             "nothing to rig (give a feature-point file, e.g. NAME.fp.json or an Xface .fdp)")
     kin = kinematics(model, copy_lips=copy_lips)
     notes: list[str] = []

@@ -17,7 +17,9 @@ import importlib
 from collections.abc import Callable
 from pathlib import Path
 
-from workbench.errors import WorkbenchError
+import numpy as np
+
+from workbench.errors import ModelError, WorkbenchError
 from workbench.model import FaceModel
 
 # extension -> "module:function"; modules are imported only when used so that
@@ -86,6 +88,21 @@ def read_points_file(path: str | Path, model: FaceModel) -> dict:
     return _resolve(POINT_READERS[suf])(path, model)
 
 
+#: Largest coordinate magnitude a face model may have, model units: a face is about
+#: 0.2 m, 200 mm or 2e5 um; 3e38 is a corrupt binary STL, not a face.
+MAX_COORDINATE = 1e9
+
+
+def _check_extent(path: Path, model: FaceModel) -> None:
+    """Refuse a model whose coordinates no unit of length makes a face of."""
+    for part in model.parts.values():
+        if len(part.vertices) and np.abs(part.vertices).max() > MAX_COORDINATE:
+            big = float(np.abs(part.vertices).max())
+            raise ModelError(f"{path}: part {part.name!r} has coordinates up to {big:.3g} model "
+                             f"units (more than {MAX_COORDINATE:g}): not a face in any unit; "
+                             "a corrupt file?")
+
+
 def load_model(path: str | Path, points: str | Path | None = None) -> FaceModel:
     """Read a face model and its feature points.
 
@@ -112,6 +129,7 @@ def load_model(path: str | Path, points: str | Path | None = None) -> FaceModel:
             f"{path}: unknown mesh format {path.suffix!r} (known: {', '.join(MESH_READERS)})"
         )
     model = _resolve(MESH_READERS[suf])(path)
+    _check_extent(path, model)
     pfile = Path(points) if points is not None else points_file_for(path)
     if pfile is not None:
         fps = dict(model.feature_points)

@@ -59,9 +59,9 @@ from pathlib import Path
 
 import numpy as np
 
-from workbench.errors import FeaturePointError, ParseError, WorkbenchError
+from workbench.errors import FeaturePointError, ParseError
 from workbench.io.points import SNAP_TOLERANCE
-from workbench.io.text import NUMBER
+from workbench.io.text import NUMBER, read_bytes
 from workbench.model import FaceModel, FeaturePoint, Part, Provenance, fp_sort_key
 from workbench.mpeg4 import FEATURE_POINT_GROUP_SIZES
 
@@ -82,11 +82,7 @@ _SAME = 1e-6
 
 
 def _lines(path: Path) -> list[str]:
-    try:
-        data = path.read_bytes()
-    except OSError as e:
-        raise WorkbenchError(f"{path}: cannot read ({e.strerror})") from None
-    return data.decode("latin-1").splitlines()
+    return read_bytes(path).decode("latin-1").splitlines()
 
 
 # -- mesh --------------------------------------------------------------------

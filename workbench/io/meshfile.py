@@ -100,7 +100,15 @@ from workbench.atomic import atomic_write
 from workbench.errors import ModelError, ParseError, WorkbenchError
 from workbench.io.polygons import PolyStats, triangulate
 from workbench.io.roles import assign_roles
-from workbench.io.text import FLOAT, META_TAG, NONFINITE, NUMBER, read_text
+from workbench.io.text import (
+    FLOAT,
+    META_TAG,
+    NONFINITE,
+    NUMBER,
+    read_bytes,
+    read_text,
+    shorten,
+)
 from workbench.model import PART_ROLES, FaceModel, Part, Provenance
 
 __all__ = ["read_mesh", "read_obj", "write_obj"]
@@ -110,6 +118,8 @@ _META_FORMAT = "1"
 _DEFAULT_NAME = "mesh"
 _IGNORED = frozenset({"vt", "vn", "vp", "usemtl", "mtllib", "s"})
 _INT = re.compile(r"[+-]?\d+")
+# unknown statement kinds named one by one in the notes; the rest are counted
+_LISTED = 10
 # NUMBER matches each number one way only: linear time on a bad line (see io/text.py).
 _NUMBERS = re.compile(rf"(?:\s+{NUMBER})+\s*")
 
@@ -406,8 +416,12 @@ def _build_obj(path: Path, obj: _Obj) -> FaceModel:
         notes.append(f"{n_unused} vertices are used by no face (kept)")
     if obj.polygons:
         notes.append(f"{obj.polygons} polygons with more than 3 corners split as fans")
-    for kw, c in sorted(obj.ignored.items()):
-        notes.append(f"{c} '{kw}' statement(s) ignored")
+    kinds = sorted(obj.ignored.items())
+    for kw, c in kinds[:_LISTED]:  # the file's text, shortened: a line may be megabytes
+        notes.append(f"{c} {shorten(kw)!r} statement(s) ignored")
+    if len(kinds) > _LISTED:
+        rest = sum(c for _, c in kinds[_LISTED:])
+        notes.append(f"{rest} statement(s) of {len(kinds) - _LISTED} other unknown kinds ignored")
 
     meta = {f["name"]: (f, line) for f, line in obj.meta_parts}
     names = [s[0] for s in specs]
@@ -480,12 +494,7 @@ def read_obj(path: str | PathLike[str]) -> FaceModel:
 
 
 def _read_bytes(path: Path) -> bytes:
-    try:
-        return path.read_bytes()
-    except FileNotFoundError:
-        raise WorkbenchError(f"{path}: no such file") from None
-    except OSError as e:
-        raise WorkbenchError(f"{path}: cannot read ({e.strerror})") from None
+    return read_bytes(path)  # a regular file only: /dev/zero would never end
 
 
 def _mesh_model(path: Path, fmt: str, V: np.ndarray, F: np.ndarray,

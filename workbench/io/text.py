@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import gzip
 import re
+import stat
 from pathlib import Path
 
 from workbench.errors import ParseError, WorkbenchError
@@ -20,6 +21,31 @@ FLOAT = re.compile(NUMBER)
 NONFINITE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.I)
 
 
+def shorten(text: str, limit: int = 40) -> str:
+    """``text`` cut to ``limit`` characters with "..." (a file's text echoed into a note)."""
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def read_bytes(path: Path) -> bytes:
+    """The file's bytes; a device, pipe or folder is refused (``/dev/zero`` never ends).
+
+    Raises
+    ------
+    WorkbenchError
+        Naming the file: missing, not a regular file, or unreadable.
+    """
+    path = Path(path)
+    try:
+        if not stat.S_ISREG(path.stat().st_mode):
+            raise WorkbenchError(f"{path}: not a regular file (a device, pipe or folder is "
+                                 "not read)")
+        return path.read_bytes()
+    except FileNotFoundError:
+        raise WorkbenchError(f"{path}: no such file") from None
+    except OSError as e:
+        raise WorkbenchError(f"{path}: cannot read ({e.strerror})") from None
+
+
 def read_text(path: Path, *, latin1_fallback: bool = False, gzipped: bool = False) -> str:
     """The file's text: UTF-8 (a byte-order mark dropped), newlines as ``"\\n"``.
 
@@ -34,10 +60,7 @@ def read_text(path: Path, *, latin1_fallback: bool = False, gzipped: bool = Fals
     gzipped
         Accept gzip-compressed content (VRML ``.wrz`` / ``.wrl.gz``).
     """
-    try:
-        data = Path(path).read_bytes()
-    except OSError as e:
-        raise WorkbenchError(f"{path}: cannot read ({e.strerror})") from None
+    data = read_bytes(path)
     if gzipped and data[:2] == b"\x1f\x8b":
         try:
             data = gzip.decompress(data)

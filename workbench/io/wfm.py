@@ -48,6 +48,7 @@ from pathlib import Path
 import numpy as np
 
 from workbench.errors import ParseError, WorkbenchError
+from workbench.io.text import read_bytes
 from workbench.model import FaceModel, Part, Provenance
 
 __all__ = ["CandideUnit", "CandideUnits", "read_wfm", "read_wfm_units"]
@@ -168,10 +169,7 @@ class _Wfm:
 
 class _Lines:
     def __init__(self, path: Path) -> None:
-        try:
-            data = path.read_bytes()
-        except OSError as e:
-            raise WorkbenchError(f"{path}: cannot read ({e.strerror})") from None
+        data = read_bytes(path)
         # the header's author line is not valid UTF-8 in some copies; only ASCII matters
         self.lines = data.decode("utf-8", errors="replace").splitlines()
         self.path = path

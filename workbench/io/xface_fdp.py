@@ -52,7 +52,8 @@ from xml.parsers import expat
 from xml.sax.saxutils import escape
 
 from workbench.atomic import atomic_write
-from workbench.errors import FeaturePointError, ParseError, WorkbenchError
+from workbench.errors import FeaturePointError, ParseError
+from workbench.io.text import read_bytes
 from workbench.model import FaceModel, FeaturePoint, fp_sort_key
 from workbench.mpeg4 import is_feature_point_id
 
@@ -193,10 +194,7 @@ class _Doc:
 
     def __init__(self, path: Path) -> None:
         self.path = path
-        try:
-            data = path.read_bytes()
-        except OSError as e:
-            raise WorkbenchError(f"{path}: cannot read ({e.strerror})") from None
+        data = read_bytes(path)
         builder = ET.TreeBuilder()
         self.lines: dict[ET.Element, int] = {}
         parser = expat.ParserCreate()

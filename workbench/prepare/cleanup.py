@@ -777,8 +777,11 @@ def clean(
         bound = [fp for fp in model.feature_points.values() if fp.bound and fp.part == part.name]
         protected = np.array(
             [fp.vertex for fp in bound if fp.id in OPENING_FEATURE_POINTS], np.int64)
-        s, steps = _clean_part(part, protected, merge_tol, close_holes, max_hole_edges,
-                               min_component_fraction)
+        try:
+            s, steps = _clean_part(part, protected, merge_tol, close_holes, max_hole_edges,
+                                   min_component_fraction)
+        except ModelError as exc:  # name the input, not only the part
+            raise ModelError(f"{model.provenance.source or model.name}: {exc}") from None
         V0, F0 = part.vertices, part.faces
         unchanged = np.array_equal(s.uid, np.arange(len(V0))) and np.array_equal(s.F, F0)
         if unchanged:
