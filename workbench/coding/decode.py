@@ -156,6 +156,7 @@ class _Rows:
     raw: np.ndarray  # (F, R)
     skip: np.ndarray  # (F,)
     pos: np.ndarray  # (F + 1,) logical bit where each frame starts
+    models: object = None  # the P models after the last frame (a live decoder goes on)
 
 
 class _Fault(Exception):
@@ -201,10 +202,12 @@ def _decode_intra(bits: np.ndarray, pos: int, end: int) -> tuple[_Rows, int]:
     return rows, q
 
 
-def _decode_p(bits: np.ndarray, pos: int, end: int, rows: _Rows) -> tuple[_Rows, int, int]:
-    """P frames after an intra frame; returns the rows, the position and END / INTRA."""
+def _decode_p(bits: np.ndarray, pos: int, end: int, rows: _Rows,
+              models=None) -> tuple[_Rows, int, int]:
+    """P frames after ``rows`` (an intra frame, or the last frames of a live stream, whose P
+    ``models`` go on adapting); returns the new rows, the position and END / INTRA."""
     lay = rows.lay
-    mp = lay.models("p")
+    mp = lay.models("p") if models is None else models
     ncol = len(lay.names)
     cols = np.arange(ncol, dtype=np.int64)
     syms, raws, skips, poss = [rows.sym], [rows.raw], [rows.skip], [rows.pos[:1]]
@@ -224,7 +227,7 @@ def _decode_p(bits: np.ndarray, pos: int, end: int, rows: _Rows) -> tuple[_Rows,
         if status == FULL:
             continue
         done = _Rows(lay, rows.header, np.concatenate(syms), np.concatenate(raws),
-                     np.concatenate(skips), np.concatenate([*poss, [p]]))
+                     np.concatenate(skips), np.concatenate([*poss, [p]]), mp)
         if status in (END, INTRA):
             return done, p, status
         expected, found = STATUS_TEXT[status]
@@ -242,7 +245,7 @@ def _check_ranges(rows: _Rows) -> tuple[np.ndarray, int | None]:
 
 def _truncate(rows: _Rows, n: int) -> _Rows:
     return _Rows(rows.lay, rows.header, rows.sym[:n], rows.raw[:n], rows.skip[:n],
-                 rows.pos[:n + 1])
+                 rows.pos[:n + 1], rows.models)
 
 
 def _decode_plane(bits: np.ndarray, end: int) -> list[_Rows]:
@@ -271,9 +274,12 @@ def _decode_plane(bits: np.ndarray, end: int) -> list[_Rows]:
 # -- reconstruction ----------------------------------------------------------------------
 
 
-def _reconstruct(rows: _Rows, first_number: int) -> dict[str, np.ndarray]:
+def _reconstruct(rows: _Rows, first_number: int,
+                 base: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """Frames of ``rows`` as arrays; ``base`` = the levels before them when ``rows`` starts
+    with a P frame (live decoding), else row 0 is an intra frame."""
     lay = rows.lay
-    lev = np.cumsum(rows.sym, axis=0)
+    lev = np.cumsum(rows.sym, axis=0) + (0 if base is None else base)
     val = lev * lay.step
     n = len(lev)
     h = rows.header
@@ -302,9 +308,9 @@ def _reconstruct(rows: _Rows, first_number: int) -> dict[str, np.ndarray]:
     exp[:, [1, 3]] = np.minimum(exp[:, [1, 3]], MAX_LEVEL)
     numbers = first_number + np.cumsum(rows.skip + 1) - 1 - rows.skip[0]
     intra = np.zeros(n, dtype=bool)
-    intra[0] = True
+    intra[0] = n > 0 and base is None
     return {"numbers": numbers, "values": values, "mask": mask, "viseme": vis,
-            "expression": exp, "intra": intra}
+            "expression": exp, "intra": intra, "levels": lev}
 
 
 # -- the stream ----------------------------------------------------------------------------
@@ -416,7 +422,8 @@ class _StreamDecoder:
     def _result(self) -> Decoded:
         if not self.parts:
             return Decoded(self.name, self.fps, losses=self.losses)
-        cat = {k: np.concatenate([p[k] for p in self.parts]) for k in self.parts[0]}
+        cat = {k: np.concatenate([p[k] for p in self.parts]) for k in self.parts[0]
+               if k != "levels"}
         return Decoded(self.name, self.fps, cat["numbers"], cat["values"], cat["mask"],
                        cat["viseme"], cat["expression"], cat["intra"], self.losses)
 
@@ -447,3 +454,110 @@ def decode_file(path, *, resync: bool = False) -> Decoded:
     from pathlib import Path
 
     return decode(Path(path).read_bytes(), resync=resync, file=str(path))
+
+
+class MessageDecoder:
+    """Decodes a stream one message at a time (live streaming).
+
+    A message is what :meth:`workbench.coding.encode.Encoded.messages` gives: an intra frame
+    with its start codes (the first one also opens the stream), or one P frame. P frames
+    before the first intra frame (a receiver that joined mid-stream) cannot be decoded.
+    """
+
+    def __init__(self, file: str = "<live>") -> None:
+        self.file = file
+        self.name = ""
+        self.fps: float | None = None
+        self._hint: int | None = None
+        self._rows: _Rows | None = None  # the last frames: layout, header, P models
+        self._levels: np.ndarray | None = None  # their last levels
+        self._last = -1
+
+    @property
+    def ready(self) -> bool:
+        """True once an intra frame has been decoded (P frames can follow)."""
+        return self._rows is not None
+
+    def reset(self) -> None:
+        """Forget the prediction state (after a gap: wait for the next intra frame)."""
+        self._rows = None
+        self._levels = None
+
+    def _fail(self, offset: int, expected: str, found: str | None) -> StreamError:
+        self.reset()
+        return StreamError(self.file, offset, self._last + 1, expected, found)
+
+    def _keep(self, rows: _Rows, part: dict[str, np.ndarray]) -> Decoded:
+        self._rows = rows
+        self._levels = part["levels"][-1]
+        self._last = int(part["numbers"][-1])
+        if rows.header.fps is not None:
+            self.fps = rows.header.fps
+        return Decoded(self.name, self.fps, part["numbers"], part["values"], part["mask"],
+                       part["viseme"], part["expression"], part["intra"])
+
+    def feed(self, message: bytes) -> Decoded:
+        """Decode one message; returns its frames (usually one).
+
+        Raises
+        ------
+        StreamError
+            The message is damaged, or it is a P frame and no intra frame came before it
+            (the state is then reset: frames decode again from the next intra frame).
+        """
+        message = bytes(message)
+        if message.startswith(b"\x00\x00\x01"):
+            return self._feed_segments(message)
+        if self._rows is None:
+            raise self._fail(0, "an intra frame before P frames (joined mid-stream, or after "
+                             "a gap)", "a P frame")
+        bits, where, bad = unpack_payload(message)
+        end = len(bits) if bad < 0 else int(np.searchsorted(where, bad))
+        try:
+            rows, _, status = _decode_p(bits, 0, end, _Rows(
+                self._rows.lay, self._rows.header, np.zeros((0, len(self._rows.lay.names)),
+                                                            dtype=np.int64),
+                np.zeros((0, self._rows.lay.n_raw), dtype=np.uint8), np.zeros(0, np.int64),
+                np.zeros(1, np.int64)), self._rows.models)
+        except _Fault as f:
+            raise self._fail(int(where[min(f.pos, len(where) - 1)]) // 8 if len(where) else 0,
+                             f.expected, f.found) from None
+        if status != END:
+            raise self._fail(0, "one P frame", "an intra frame without start code")
+        lev = self._levels + np.cumsum(rows.sym, axis=0)
+        if ((lev < rows.lay.i_lo) | (lev > rows.lay.i_hi)).any():
+            raise self._fail(0, "values within the ranges of the last intra frame",
+                             "a value outside them")
+        first = self._last + 1 + int(rows.skip[0]) if len(rows.skip) else self._last + 1
+        return self._keep(rows, _reconstruct(rows, first, self._levels))
+
+    def _feed_segments(self, message: bytes) -> Decoded:
+        _, segments = split_segments(message)
+        out: list[Decoded] = []
+        for seg in segments:
+            if seg.code == USER_DATA:
+                if seg.payload.startswith(NAME_TAG):
+                    self.name = seg.payload[len(NAME_TAG):].decode("utf-8", errors="replace")
+                elif seg.payload.startswith(FRAME_TAG) and seg.payload[len(FRAME_TAG):].isdigit():
+                    self._hint = int(seg.payload[len(FRAME_TAG):])
+            elif seg.code == PLANE_START:
+                bits, where, bad = unpack_payload(seg.payload)
+                end = len(bits) if bad < 0 else int(np.searchsorted(where, bad))
+                try:
+                    rows_list = _decode_plane(bits, end)
+                except _Fault as f:
+                    at = int(where[min(f.pos, len(where) - 1)]) // 8 if len(where) else 0
+                    raise self._fail(seg.payload_offset + at, f.expected, f.found) from None
+                for rows in rows_list:
+                    first = (self._hint if self._hint is not None
+                             else self._last + 1 + int(rows.skip[0]))
+                    self._hint = None
+                    out.append(self._keep(rows, _reconstruct(rows, first)))
+            elif seg.code not in (OBJECT_START, SEQUENCE_END):
+                raise self._fail(seg.offset, "a start code of the FBA stream",
+                                 f"00 00 01 {seg.code:02X}")
+        if not out:
+            return Decoded(self.name, self.fps)
+        return Decoded(self.name, self.fps, *(np.concatenate([getattr(d, k) for d in out])
+                                              for k in ("numbers", "values", "mask", "viseme",
+                                                        "expression", "intra")))
