@@ -7,7 +7,7 @@ import re
 import numpy as np
 import pytest
 
-from workbench.errors import WorkbenchError
+from workbench.errors import ParseError, WorkbenchError
 from workbench.io.wfm import read_wfm, read_wfm_units
 
 
@@ -111,3 +111,64 @@ def test_optional_sections(tmp_path):
     u = read_wfm_units(p)
     assert m.skin.n_vertices == 3 and u.animation_units == () and u.shape_units == ()
     assert u.animation_parameters == ((0, 0.5),) and u.global_motion is None
+
+
+_TINY = """# VERTEX LIST:
+3
+0 0 0
+1 0 0
+0 1 0
+
+# FACE LIST:
+1
+0 1 2
+"""
+
+
+def test_other_writers_sections_without_counts(tmp_path):
+    """Parameters and texture coordinates listed without a count line, as other writers do."""
+    p = tmp_path / "fitted.wfm"
+    p.write_text("# fitted by a tracker\n" + _TINY + """
+# ANIMATION PARAMETERS:
+0 0.25
+3 -0.5
+
+# SHAPE PARAMETERS:
+1 0.125
+
+# TEXTURE COORDINATES:
+0.1 0.2
+0.3 0.4
+0.5 0.6
+
+# END OF FILE
+""")
+    u = read_wfm_units(p)
+    assert u.animation_parameters == ((0, 0.25), (3, -0.5))
+    assert u.shape_parameters == ((1, 0.125),)
+    np.testing.assert_array_equal(u.texture_coordinates, [[0.1, 0.2], [0.3, 0.4], [0.5, 0.6]])
+    notes = read_wfm(p).provenance.notes
+    assert "CANDIDE header: fitted by a tracker" in notes
+    assert "3 texture coordinates read (not used for rendering)" in notes
+
+
+def test_unknown_section_is_skipped_with_a_note(tmp_path):
+    p = tmp_path / "extra.wfm"
+    p.write_text(_TINY + "\n# MODEL CALIBRATION:\n1 2 3\nfour five\n\n# SHAPE PARAMETERS:\n0\n")
+    m = read_wfm(p)
+    assert m.skin.n_vertices == 3
+    assert any("line 11: section 'MODEL CALIBRATION:'" in n and "skipped" in n
+               for n in m.provenance.notes)
+
+
+def test_header_note_is_not_a_section_name(tmp_path):
+    p = tmp_path / "bare.wfm"
+    p.write_text(_TINY)
+    assert not any(n.startswith("CANDIDE header") for n in read_wfm(p).provenance.notes)
+
+
+def test_uncounted_parameters_still_checked(tmp_path):
+    p = tmp_path / "bad.wfm"
+    p.write_text(_TINY + "\n# ANIMATION PARAMETERS:\n0 0.5\n1 nan\n")
+    with pytest.raises(ParseError, match=r"bad\.wfm:13: expected a finite number"):
+        read_wfm_units(p)

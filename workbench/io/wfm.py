@@ -22,7 +22,14 @@ comments, blank lines are skipped::
     # GLOBAL MOTION:         <- three lines: rotation, scale, translation
     # END OF FILE
 
-Only the vertex and face lists are required. Unit displacements are in model
+Only the vertex and face lists are required. Other CANDIDE-3 writers (model
+editors, trackers that save a fitted model) differ after the unit lists:
+their parameter sections list the ``unit value`` lines without a count line,
+and texture coordinates come as ``u v`` lines without a count, under
+``# TEXTURE:`` or ``# TEXTURE COORDINATES:``; both are read (a missing count
+is taken to end at the next section heading). A section heading this reader
+does not know (``# SOME NAME:`` in capitals) is skipped up to the next
+heading, with a note naming it and its line. Unit displacements are in model
 units per unit of the parameter (CANDIDE coordinates are normalised: the face
 is about 2 units tall, so :attr:`~workbench.model.FaceModel.units` is
 ``"unknown"``). Texture entries are skipped, not interpreted.
@@ -41,14 +48,14 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from os import PathLike
 from pathlib import Path
 
 import numpy as np
 
 from workbench.errors import ParseError, WorkbenchError
-from workbench.io.text import read_bytes
+from workbench.io.text import FLOAT, NONFINITE, read_bytes
 from workbench.model import FaceModel, Part, Provenance
 
 __all__ = ["CandideUnit", "CandideUnits", "read_wfm", "read_wfm_units"]
@@ -63,7 +70,13 @@ _SECTIONS = {
     "TEXTURE:": "texture",
     "GLOBAL MOTION:": "global_motion",
     "END OF FILE": "end",
+    # other writers' names of the same sections
+    "TEXTURE COORDINATES:": "texture",
+    "TEXTURE COORDS:": "texture",
+    "TEXCOORDS:": "texture",
 }
+# a section heading this reader does not know: "# SOME NAME:" in capitals
+_HEADING = re.compile(r"[A-Z][A-Z0-9 _()/-]*:")
 _FAP = re.compile(r"FAP\s*(\d+)\b")
 _FAPUS = frozenset({"MNS", "MW", "ENS", "ES", "IRISD", "AU"})
 _PART = "candide"
@@ -129,6 +142,10 @@ class CandideUnits:
         (3, 3): rotation, scale and translation rows as stored, or ``None``.
     n_vertices
         Vertex count of the model the units index.
+    texture_coordinates
+        (k, 2) ``u v`` rows of a texture section written without a count
+        (other writers); empty when the file has none or Ahlberg's counted
+        layout (which is not interpreted).
     """
 
     animation_units: tuple[CandideUnit, ...]
@@ -137,6 +154,7 @@ class CandideUnits:
     shape_parameters: tuple[tuple[int, float], ...] = ()
     global_motion: np.ndarray | None = None
     n_vertices: int = 0
+    texture_coordinates: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
 
     @property
     def animation_unit_names(self) -> tuple[str, ...]:
@@ -196,6 +214,36 @@ class _Lines:
             return s.split(), self.i
         raise ParseError(self.path, len(self.lines) or None, what, "end of file")
 
+    def peek_data(self) -> list[str] | None:
+        """Tokens of the next data line, not consumed; ``None`` at a section heading or the end."""
+        for raw in self.lines[self.i:]:
+            s = raw.strip()
+            if s.startswith("#") and _is_heading(s[1:].strip()):
+                return None
+            if s and not s.startswith("#"):
+                return s.split()
+        return None
+
+    def rows_to_section(self) -> list[tuple[list[str], int]]:
+        """(tokens, line) of every data line up to the next section heading (not consumed)."""
+        rows = []
+        while self.i < len(self.lines):
+            s = self.lines[self.i].strip()
+            if s.startswith("#") and _is_heading(s[1:].strip()):
+                break
+            self.i += 1
+            if s and not s.startswith("#"):
+                rows.append((s.split(), self.i))
+        return rows
+
+
+def _is_heading(body: str) -> bool:
+    return body.upper() in _SECTIONS or _HEADING.fullmatch(body) is not None
+
+
+def _is_count(toks: list[str] | None) -> bool:
+    return toks is not None and len(toks) == 1 and re.fullmatch(r"\d+", toks[0]) is not None
+
 
 def _count(lx: _Lines, what: str) -> int:
     toks, _ = lx.next_data(f"the number of {what}")
@@ -204,15 +252,15 @@ def _count(lx: _Lines, what: str) -> int:
     return int(toks[0])
 
 
-def _floats(lx: _Lines, toks: list[str], what: str) -> list[float]:
+def _floats(lx: _Lines, toks: list[str], what: str, line: int | None = None) -> list[float]:
     out = []
     for t in toks:
-        try:
-            x = float(t)
-        except ValueError:
-            raise lx.error(f"a number in {what}", t) from None
+        if not FLOAT.fullmatch(t):  # float() alone would take "1_0" and "nan"
+            what_number = "a finite number" if NONFINITE.fullmatch(t) else "a number"
+            raise lx.error(f"{what_number} in {what}", t, line)
+        x = float(t)
         if not math.isfinite(x):
-            raise lx.error(f"a finite number in {what}", t)
+            raise lx.error(f"a finite number in {what}", t, line)
         out.append(x)
     return out
 
@@ -252,19 +300,53 @@ def _units(lx: _Lines, n_vertices: int, kind: str) -> tuple[CandideUnit, ...]:
 
 
 def _parameters(lx: _Lines, kind: str) -> tuple[tuple[int, float], ...]:
-    total = _count(lx, kind)
+    if _is_count(lx.peek_data()):  # Ahlberg: a count, then that many lines
+        total = _count(lx, kind)
+        rows = [lx.next_data(f"a 'unit value' line of the {kind}") for _ in range(total)]
+    else:  # other writers: the lines up to the next section
+        rows = lx.rows_to_section()
     out = []
-    for _ in range(total):
-        row, _ln = lx.next_data(f"a 'unit value' line of the {kind}")
+    for row, ln in rows:
         if len(row) != 2 or not re.fullmatch(r"\d+", row[0]):
-            raise lx.error(f"'unit value' in the {kind}", " ".join(row))
-        out.append((int(row[0]), _floats(lx, row[1:], kind)[0]))
+            raise lx.error(f"'unit value' in the {kind}", " ".join(row), ln)
+        out.append((int(row[0]), _floats(lx, row[1:], kind, ln)[0]))
     return tuple(out)
+
+
+def _texture(lx: _Lines) -> tuple[np.ndarray, str]:
+    """Texture coordinates of an uncounted section, and a note on what was read."""
+    if _is_count(lx.peek_data()):  # Ahlberg's counted layout: not interpreted
+        n = _count(lx, "texture entries")
+        lx.rows_to_section()
+        return np.zeros((0, 2)), f"texture section of {n} entries skipped (not interpreted)"
+    rows = []
+    for row, ln in lx.rows_to_section():
+        if len(row) != 2:
+            raise lx.error("'u v' texture coordinates", " ".join(row), ln)
+        rows.append(_floats(lx, row, "the texture coordinates", ln))
+    uv = np.array(rows, dtype=np.float64).reshape(-1, 2)
+    return uv, f"{len(uv)} texture coordinates read (not used for rendering)"
+
+
+def _header(lines: list[str]) -> str:
+    """The first comment before the first section heading (not a heading itself), or ""."""
+    for raw in lines:
+        s = raw.strip()
+        if not s.startswith("#"):
+            continue
+        body = s[1:].strip()
+        if _is_heading(body):
+            return ""
+        if body:
+            return body
+    return ""
 
 
 def _parse(path: Path) -> _Wfm:
     lx = _Lines(path)
-    header = next((s.strip()[1:].strip() for s in lx.lines if s.strip().startswith("#")), "")
+    header = _header(lx.lines)
+    notes: list[str] = [f"CANDIDE header: {header}"] if header else []
+    uv = np.zeros((0, 2))
     seen: dict[str, int] = {}
     V = F = None
     au: tuple[CandideUnit, ...] = ()
@@ -280,6 +362,11 @@ def _parse(path: Path) -> _Wfm:
             continue
         section = _SECTIONS.get(s[1:].strip().upper()) if s.startswith("#") else None
         if section is None:
+            if s.startswith("#") and _HEADING.fullmatch(s[1:].strip()):
+                notes.append(f"line {lx.i}: section {s[1:].strip()!r} is not a CANDIDE "
+                             "section this reader knows: skipped")
+                skipping = True
+                continue
             if skipping or s.startswith("#"):
                 continue
             raise lx.error("a section line such as '# VERTEX LIST:'", s)
@@ -320,8 +407,8 @@ def _parse(path: Path) -> _Wfm:
         elif section == "shape_parameters":
             sp = _parameters(lx, "shape parameters")
         elif section == "texture":
-            _count(lx, "texture entries")
-            skipping = True  # layout not interpreted: skipped up to the next section
+            uv, note = _texture(lx)
+            notes.append(note)
         elif section == "global_motion":
             rows = []
             for what in ("rotation", "scale", "translation"):
@@ -334,7 +421,6 @@ def _parse(path: Path) -> _Wfm:
         raise ParseError(path, None, "a '# VERTEX LIST:' section with vertices")
     if F is None:
         raise ParseError(path, None, "a '# FACE LIST:' section")
-    notes = [f"CANDIDE header: {header}"] if header else []
     used = np.zeros(len(V), bool)
     used[F.ravel()] = True
     if not used.all():
@@ -342,7 +428,7 @@ def _parse(path: Path) -> _Wfm:
                      + ", ".join(map(str, np.flatnonzero(~used))))
     notes.append(f"{len(au)} animation units and {len(su)} shape units in the file "
                  "(read_wfm_units)")
-    units = CandideUnits(au, su, ap, sp, gm, len(V))
+    units = CandideUnits(au, su, ap, sp, gm, len(V), uv)
     return _Wfm(V, F, units, header, notes)
 
 
