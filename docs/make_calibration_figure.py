@@ -40,8 +40,8 @@ def figure(generic, target, path: Path, view: str = "three-quarter",
     if show_as_given:
         as_given, rep0 = calibrate(generic, targets, target_policy="keep", untangle=False)
         panels.append((as_given, f"targets as given: {rep0.flipped_faces} flipped (yellow)"))
-    fixes = report.extra["target_repairs"]
-    changed = len(fixes["separated"]) * 2 + len(fixes["dropped"])
+    fixes = report.target_repairs
+    changed = len(fixes.separated) * 2 + len(fixes.dropped)
     panels += [
         (calibrated, f"calibrated: {len(report.residuals)} points ({changed} repaired), "
                      f"{report.flipped_faces} flipped"),
@@ -62,8 +62,8 @@ def figure(generic, target, path: Path, view: str = "three-quarter",
         render.write_png(render.snapshot(pl), path)
     finally:
         pl.close()
-    print(f"wrote {path}: max residual {report.extra['max_relative_residual_honoured']:.1e} of "
-          f"the face size on the targets used as given; repairs {fixes}")
+    print(f"wrote {path}: max residual {report.max_relative_residual_honoured:.1e} of "
+          f"the face size on the targets used as given; repairs {fixes.as_dict()}")
 
 
 def main() -> None:

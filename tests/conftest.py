@@ -8,13 +8,8 @@ location.
 
 from __future__ import annotations
 
-import os
-
 import pytest
-
-os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
-
-from sharedpaths import shared_path  # noqa: E402  (after the environment default)
+from sharedpaths import shared_path
 
 
 @pytest.fixture

@@ -66,7 +66,7 @@ def test_random_targets_land_exactly_and_keep_mesh_valid():
         np.testing.assert_allclose(out.position(fp_id), T[fp_id], atol=TOL * m.size)
     assert rep.flipped_faces == 0
     assert rep.degenerate_faces == 0
-    assert rep.extra["self_intersections"] == 0
+    assert rep.self_intersections == 0
     # the free point 7.1 goes to its target; the pupil (on a rigid eyeball) too
     np.testing.assert_allclose(out.position("7.1"), T["7.1"], atol=1e-12)
     np.testing.assert_allclose(out.position("3.5"), T["3.5"], atol=TOL * m.size)
@@ -96,7 +96,7 @@ def test_coincident_points_are_merged_and_reported():
     T[ids[1]] = T[ids[1]] + np.array([2.0, 0, 0])
     out, rep = calibrate(m2, T)
     key = "+".join(sorted(ids, key=lambda i: list(m2.feature_points).index(i)))
-    assert rep.extra["merged_sites"][key] == pytest.approx(1.0)
+    assert rep.merged_sites[key] == pytest.approx(1.0)
     np.testing.assert_allclose(out.position(ids[0]), T[ids[0]] + [1.0, 0, 0], atol=1e-9)
 
 
@@ -129,16 +129,16 @@ def test_surface_distance_to_the_target():
     T = {k: s * p + t for k, p in m.positions().items()}
     target = (s * m.skin.vertices + t, m.skin.faces)
     _, rep = calibrate(m, T, target_surface=target)
-    assert rep.extra["surface_distance"]["max"] < 1e-6 * m.size
-    assert rep.extra["surface_distance_from_target"]["max"] < 1e-6 * m.size
+    assert rep.surface_distance["max"] < 1e-6 * m.size
+    assert rep.surface_distance_from_target["max"] < 1e-6 * m.size
     # Against half of the copy (a "mask"), only the distance from the target stays ~0.
     V, F = target
     front = F[V[F].mean(axis=1)[:, 2] > 0]
     _, rep = calibrate(m, T, target_surface=(V, front))
-    assert rep.extra["surface_distance_from_target"]["max"] < 1e-6 * m.size
-    assert rep.extra["surface_distance"]["max"] > 0.1 * m.size
+    assert rep.surface_distance_from_target["max"] < 1e-6 * m.size
+    assert rep.surface_distance["max"] > 0.1 * m.size
     _, rep = calibrate(m, targets_from_model(m), target_surface=target)
-    assert rep.extra["surface_distance"]["mean"] > 1.0
+    assert rep.surface_distance["mean"] > 1.0
 
 
 def test_coincident_targets_are_separated_by_the_model_offset():
@@ -153,13 +153,13 @@ def test_coincident_targets_are_separated_by_the_model_offset():
     key = f"{ids[0]}+{ids[1]}"
     sim = rep.similarity  # the offset is kept as the global similarity maps it
     offset = sim.scale * (m.position(ids[1]) - m.position(ids[0])) @ np.asarray(sim.rotation).T
-    assert rep.extra["target_repairs"]["separated"][key] == pytest.approx(np.linalg.norm(offset))
+    assert rep.target_repairs.separated[key] == pytest.approx(np.linalg.norm(offset))
     np.testing.assert_allclose(out.position(ids[1]) - out.position(ids[0]), offset,
                                atol=1e-9 * m.size)
     # Half each way about the given spot: the pair's midpoint is the spot.
     np.testing.assert_allclose((out.position(ids[0]) + out.position(ids[1])) / 2, spot,
                                atol=1e-9 * m.size)
-    assert rep.extra["max_relative_residual_honoured"] < 1e-9
+    assert rep.max_relative_residual_honoured < 1e-9
 
 
 def test_unknown_target_policy():
@@ -177,39 +177,47 @@ def generic_a():
 
 def test_generic_a_to_generic_b(generic_a):
     """The issue's case: every point on target, no fold, nothing repaired."""
-    from workbench.prepare.calibrate import load_targets
+    from workbench.datasets import resolve_model
+    from workbench.io.targets import targets_of_model
 
-    T, _, target = load_targets("generic-b")
-    out, rep = calibrate(generic_a, T, target_surface=(target.skin.vertices, target.skin.faces))
+    source = targets_of_model(resolve_model("generic-b"))
+    out, rep = calibrate(generic_a, source.points, target_surface=source.surface)
     assert rep.max_relative_residual < 1e-9
-    assert rep.flipped_faces == 0 and rep.extra["self_intersections"] == 0
-    fixes = rep.extra["target_repairs"]
-    assert fixes["separated"] == {} and fixes["dropped"] == {}
-    assert rep.extra["untangle"]["flipped_before"] == 0
-    assert rep.extra["surface_distance"]["mean"] < 0.01 * rep.face_size
+    assert rep.flipped_faces == 0 and rep.self_intersections == 0
+    fixes = rep.target_repairs
+    assert fixes.separated == {} and fixes.dropped == {}
+    assert rep.untangle.flipped_before == 0
+    assert rep.surface_distance["mean"] < 0.01 * rep.face_size
 
 
 def test_generic_a_to_song(generic_a, third_party):
     """song.fdp is inconsistent (two lip-corner pairs on one vertex each, 2.1 above 2.10):
     the repair policy separates the pairs, drops 2.1 (the point the other targets
     contradict most) and untangles what folds remain; every other point is on target."""
-    from workbench.prepare.calibrate import load_targets
+    from workbench.io.targets import read_targets
 
-    T, _, song = load_targets(third_party("crystal_ttvs", "song.fdp"))
+    source = read_targets(third_party("crystal_ttvs", "song.fdp"))
+    T = source.points
+    assert source.model is not None and source.description.endswith("on song.WRL")
     out, rep = calibrate(generic_a, T)
-    fixes = rep.extra["target_repairs"]
-    assert set(fixes["separated"]) == {"2.4+8.3", "2.5+8.4"}
-    assert list(fixes["dropped"]) == ["2.1"]
-    assert fixes["leave_one_out"]["2.1"] > 2 * fixes["leave_one_out"]["2.10"]
+    fixes = rep.target_repairs
+    assert set(fixes.separated) == {"2.4+8.3", "2.5+8.4"}
+    assert list(fixes.dropped) == ["2.1"]
+    assert fixes.leave_one_out["2.1"] > 2 * fixes.leave_one_out["2.10"]
     assert rep.flipped_faces == 0
-    assert rep.extra["max_relative_residual_honoured"] < 1e-9
+    assert rep.max_relative_residual_honoured < 1e-9
     for a, b in (("2.4", "8.3"), ("2.5", "8.4")):  # the pair straddles the given spot
         np.testing.assert_allclose((out.position(a) + out.position(b)) / 2, T[a], atol=1e-9)
     # Honouring the targets as given folds the lips and the chin, as the report says.
     _, kept = calibrate(generic_a, T, target_policy="keep", untangle=False)
     assert kept.flipped_faces > 10
-    assert kept.extra["order_inversions"] == [
-        "2.10 is above 2.1 on the model but below it in the targets"]
+    assert kept.order_inversions == (
+        "2.10 is above 2.1 on the model but below it in the targets",)
+    # the JSON report keeps its keys (outside tools read them)
+    d = kept.as_dict()
+    assert d["order_inversions"] == list(kept.order_inversions)
+    assert d["target_repairs"]["policy"] == "keep" and "surface_distance" not in d
+    assert d["untangle"] is None and d["self_intersections"] == kept.self_intersections
 
 
 def test_result_name_and_units():

@@ -317,10 +317,9 @@ class CalibrationResult:
             "worst_point": worst,
             "flipped_faces": int(rep.flipped_faces),
             "degenerate_faces": int(rep.degenerate_faces),
-            "self_intersections": int(rep.extra.get("self_intersections", 0)),
-            "flipped_near": ", ".join(f"{k} ({v})" for k, v in
-                                      rep.extra.get("flipped_near", {}).items()),
-            "order_inversions": [str(x) for x in rep.extra.get("order_inversions", [])],
+            "self_intersections": int(rep.self_intersections),
+            "flipped_near": ", ".join(f"{k} ({v})" for k, v in rep.flipped_near.items()),
+            "order_inversions": [str(x) for x in rep.order_inversions],
             "max_y_disagreement": float(ydis[y_worst]) if y_worst else 0.0,
             "max_relative_y_disagreement": float(ydis[y_worst]) / size if y_worst else 0.0,
             "y_worst_point": y_worst,

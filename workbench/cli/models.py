@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from enum import Enum
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated
 
 import typer
 from rich.table import Table
@@ -217,26 +217,22 @@ def calibrate(
     from workbench.atomic import atomic_write
     from workbench.datasets import resolve_model
     from workbench.io import save_model
+    from workbench.io.targets import read_targets, targets_of_model
     from workbench.prepare import calibrate as cal
+    from workbench.prepare.photos import read_photo_points, targets_from_photos
 
     m = resolve_model(model, points)
-    extra: dict[str, Any] = {}
     if targets is not None and (front or side):
         raise WorkbenchError("give either --targets or --front/--side, not both")
-    surface = None
-    units = None
+    photos = None
     if targets is not None:
-        tgt, desc, target_model = cal.load_targets(targets)
-        if target_model is not None:
-            surface = (target_model.skin.vertices, target_model.skin.faces)
-            units = target_model.units
+        source = (read_targets(targets) if Path(targets).exists()
+                  else targets_of_model(resolve_model(targets), targets))
+        tgt, desc, surface, units = source.points, source.description, source.surface, source.units
     elif front is not None and side is not None:
-        from workbench.prepare.photos import read_photo_points, targets_from_photos
-
-        tgt, prep = targets_from_photos(read_photo_points(front), read_photo_points(side), m)
-        desc = f"photos {front.name} + {side.name}"
-        extra["photos"] = prep.as_dict()
-        units = m.units  # the photos' cameras measure in the prior model's units
+        tgt, photos = targets_from_photos(read_photo_points(front), read_photo_points(side), m)
+        # the photos' cameras measure in the prior model's units
+        desc, surface, units = f"photos {front.name} + {side.name}", None, m.units
     else:
         raise WorkbenchError("calibrate needs --targets FILE|MODEL, or both --front and --side")
     out_model, rep = cal.calibrate(
@@ -245,50 +241,16 @@ def calibrate(
         name=output.name.split(".")[0], units=units,
     )
     written = save_model(out_model, output)
-    d = {"model": m.name, "targets": desc, **rep.as_dict(), **extra}
     if report is not None:
+        d = {"model": m.name, "targets": desc, **rep.as_dict()}
+        if photos is not None:
+            d["photos"] = photos.as_dict()
         with atomic_write(report) as fh:
             json.dump(d, fh, indent=2)
         written.append(report)
-    out.print(
-        f"calibrated {m.name} to {desc} ({method.value}): {len(rep.residuals)} skin points, "
-        f"max residual {rep.extra['max_relative_residual_honoured']:.2e} of the face size "
-        f"(on the targets used as given), "
-        f"{rep.flipped_faces} flipped, {rep.degenerate_faces} new degenerate and "
-        f"{rep.extra['self_intersections']} newly self-intersecting triangles"
-    )
-    if "surface_distance" in rep.extra:
-        sd = rep.extra["surface_distance"]
-        back = rep.extra["surface_distance_from_target"]
-        out.print(
-            f"surface distance to the target skin: mean {sd['mean']:.4g}, "
-            f"max {sd['max']:.4g}; from it: mean {back['mean']:.4g}, max {back['max']:.4g} "
-            "model units"
-        )
-    for k, v in rep.extra.get("merged_sites", {}).items():
-        if v <= 1e-9 * rep.face_size:
-            continue
-        out.print(
-            f"[yellow]coincident points {k} merged; their targets differ by up to {v:.4g}[/yellow]"
-        )
-    fixes = rep.extra["target_repairs"]
-    for k, v in fixes["separated"].items():
-        out.print(f"[yellow]targets of {k} coincide; moved apart by the model's offset "
-                  f"{v:.4g}[/yellow]")
-    for k, why in fixes["dropped"].items():
-        out.print(f"[yellow]target of {k} dropped: {why}[/yellow]")
-    if not fixes["dropped"]:
-        for inv in rep.extra["order_inversions"]:
-            out.print(f"[yellow]targets out of the standard's order: {inv}[/yellow]")
-    if rep.extra["untangle"] and rep.extra["untangle"]["moved"]:
-        u = rep.extra["untangle"]
-        out.print(f"untangled {u['flipped_before']} flipped triangles ({u['moved']} vertices "
-                  f"moved, at most {u['max_change']:.3g}; {u['flipped_after']} left)")
-    if rep.flipped_faces:
-        near = ", ".join(f"{k} ({v})" for k, v in rep.extra["flipped_near"].items())
-        out.print(
-            f"[yellow]flipped triangles near: {near}; check the order of those targets[/yellow]"
-        )
+    out.print(f"calibrated {m.name} to {desc} ({method.value}): {rep.summary()}")
+    for text, warning in rep.messages():
+        out.print(f"[yellow]{text}[/yellow]" if warning else text)
     for p in written:
         out.print(f"wrote {p}")
 

@@ -28,8 +28,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Mapping
-from dataclasses import dataclass, field
-from pathlib import Path
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -37,8 +36,10 @@ import numpy as np
 from workbench.errors import FeaturePointError, WorkbenchError
 from workbench.geometry.cage import Similarity, enclosing_cage, fit_similarity
 from workbench.geometry.sibson import sibson_coordinates
+from workbench.geometry.untangle import UntangleReport
+from workbench.io.targets import targets_from_model as targets_from_model  # re-exported
 from workbench.model import FaceModel, Part
-from workbench.prepare.targets import repair_targets
+from workbench.prepare.targets import TargetRepairs, repair_targets
 
 METHODS = ("sibson", "rbf-thin-plate", "rbf-gaussian")
 CAGE_RULES = ("similarity", "fixed")
@@ -59,7 +60,44 @@ _EYES = {"eyeball_l": ("3.5", "3.7", "3.11"), "eyeball_r": ("3.6", "3.8", "3.12"
 
 @dataclass(frozen=True)
 class CalibrationReport:
-    """What calibration did and how well: residuals per feature point, FAPU, validity."""
+    """What calibration did and how well: residuals per feature point, FAPU, validity.
+
+    Attributes
+    ----------
+    method, cage_rule
+        As given to :func:`calibrate`.
+    n_sites, n_cage
+        Delaunay sites from feature points (coincident points merged) and cage points.
+    similarity
+        The global similarity fitted first (identity for ``cage_rule="fixed"``).
+    residuals, accessory_residuals
+        Distance from each targeted feature point to its target, model units of
+        the result: skin points, and points on the other parts.
+    unused_targets, untargeted
+        Target ids the model lacks; model points without a target.
+    fapu_before, fapu_after
+        The FAPU base distances (model units; ``None``: not measurable).
+    flipped_faces, degenerate_faces
+        Skin triangles turned over against the generic model, and made degenerate.
+    face_size
+        Bounding-box diagonal of the result, model units.
+    target_repairs
+        What the target policy changed (:class:`workbench.prepare.targets.TargetRepairs`).
+    merged_sites
+        ``{"2.4+8.3": spread}``: coincident points merged into one site, and how far
+        apart their targets were (model units).
+    flipped_near
+        Skin feature point -> number of flipped triangles nearest to it.
+    untangle
+        What the untangling did, ``None`` when it was switched off.
+    max_relative_residual_honoured
+        Largest skin residual over the targets used as given, relative to the face size.
+    self_intersections
+        Skin triangles newly intersecting another (not counting the generic model's own).
+    surface_distance, surface_distance_from_target
+        Sampled one-sided Hausdorff distances (``max``, ``mean``, ``rms``..., model
+        units) to and from the target's skin; ``None`` without a target surface.
+    """
 
     method: str
     cage_rule: str
@@ -75,7 +113,14 @@ class CalibrationReport:
     flipped_faces: int
     degenerate_faces: int
     face_size: float
-    extra: Mapping[str, Any] = field(default_factory=dict)
+    target_repairs: TargetRepairs
+    merged_sites: Mapping[str, float]
+    flipped_near: Mapping[str, int]
+    untangle: UntangleReport | None
+    max_relative_residual_honoured: float
+    self_intersections: int
+    surface_distance: Mapping[str, float] | None = None
+    surface_distance_from_target: Mapping[str, float] | None = None
 
     @property
     def max_relative_residual(self) -> float:
@@ -83,6 +128,51 @@ class CalibrationReport:
         if not self.residuals:
             return 0.0
         return max(self.residuals.values()) / self.face_size
+
+    @property
+    def order_inversions(self) -> tuple[str, ...]:
+        """The targets' order inversions found (repaired or not), as sentences."""
+        return self.target_repairs.inversions
+
+    def summary(self) -> str:
+        """One line: how many points, the residual on the targets used as given, the folds."""
+        return (f"{len(self.residuals)} skin points, max residual "
+                f"{self.max_relative_residual_honoured:.2e} of the face size (on the targets "
+                f"used as given), {self.flipped_faces} flipped, {self.degenerate_faces} new "
+                f"degenerate and {self.self_intersections} newly self-intersecting triangles")
+
+    def messages(self) -> list[tuple[str, bool]]:
+        """What a user should read after :meth:`summary`, in order, as ``(text, warning)``:
+        surface distances, merged points, repaired targets, order inversions, untangling,
+        where it folds."""
+        out: list[tuple[str, bool]] = []
+        sd, back = self.surface_distance, self.surface_distance_from_target
+        if sd is not None and back is not None:
+            out.append((f"surface distance to the target skin: mean {sd['mean']:.4g}, "
+                        f"max {sd['max']:.4g}; from it: mean {back['mean']:.4g}, "
+                        f"max {back['max']:.4g} model units", False))
+        for k, v in self.merged_sites.items():
+            if v > 1e-9 * self.face_size:
+                out.append((f"coincident points {k} merged; their targets differ by up to "
+                            f"{v:.4g}", True))
+        fixes = self.target_repairs
+        for k, v in fixes.separated.items():
+            out.append((f"targets of {k} coincide; moved apart by the model's offset {v:.4g}",
+                        True))
+        for k, why in fixes.dropped.items():
+            out.append((f"target of {k} dropped: {why}", True))
+        if not fixes.dropped:
+            out += [(f"targets out of the standard's order: {inv}", True)
+                    for inv in self.order_inversions]
+        u = self.untangle
+        if u is not None and u.moved:
+            out.append((f"untangled {u.flipped_before} flipped triangles ({u.moved} vertices "
+                        f"moved, at most {u.max_change:.3g}; {u.flipped_after} left)", False))
+        if self.flipped_faces:
+            near = ", ".join(f"{k} ({v})" for k, v in self.flipped_near.items())
+            out.append((f"flipped triangles near: {near}; check the order of those targets",
+                        True))
+        return out
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -109,7 +199,17 @@ class CalibrationReport:
             "flipped_faces": self.flipped_faces,
             "degenerate_faces": self.degenerate_faces,
             "face_size": self.face_size,
-            **dict(self.extra),
+            "merged_sites": dict(self.merged_sites),
+            "flipped_near": dict(self.flipped_near),
+            "target_repairs": self.target_repairs.as_dict(),
+            "order_inversions": list(self.order_inversions),
+            "untangle": None if self.untangle is None else self.untangle.as_dict(),
+            "max_relative_residual_honoured": self.max_relative_residual_honoured,
+            "self_intersections": self.self_intersections,
+            **({} if self.surface_distance is None else {
+                "surface_distance": dict(self.surface_distance),
+                "surface_distance_from_target": dict(self.surface_distance_from_target or {}),
+            }),
         }
 
 
@@ -334,24 +434,17 @@ def calibrate(
     )
     from workbench.geometry.meshlab import hausdorff_distance, self_intersecting_faces
 
-    extra: dict[str, Any] = {
-        "merged_sites": merged, "flipped_near": flipped_near,
-        "target_repairs": repairs.as_dict(),
-        "order_inversions": list(repairs.inversions),
-        "untangle": untangled.as_dict() if untangled is not None else None,
-    }
     honoured = [r for i, r in residuals.items() if i not in repairs.changed]
-    extra["max_relative_residual_honoured"] = max(honoured, default=0.0) / float(placed.size)
     # Only what calibration made: intersections the generic model already had are not news.
-    extra["self_intersections"] = int(np.setdiff1d(
+    new_intersections = int(np.setdiff1d(
         self_intersecting_faces(Vnew, skin.faces),
         self_intersecting_faces(skin.vertices, skin.faces)).size)
+    to_target = from_target = None
     if target_surface is not None:
-        extra["surface_distance"] = hausdorff_distance(Vnew, skin.faces, *target_surface)
+        to_target = hausdorff_distance(Vnew, skin.faces, *target_surface)
         # The other way too: against a face-mask target the back of a whole generic head
         # dominates the first, while this one says how well the target is covered.
-        extra["surface_distance_from_target"] = hausdorff_distance(
-            *target_surface, Vnew, skin.faces)
+        from_target = hausdorff_distance(*target_surface, Vnew, skin.faces)
     report = CalibrationReport(
         method=method,
         cage_rule=cage_rule,
@@ -367,7 +460,14 @@ def calibrate(
         flipped_faces=len(flipped),
         degenerate_faces=len(degen),
         face_size=float(placed.size),
-        extra=extra,
+        target_repairs=repairs,
+        merged_sites=merged,
+        flipped_near=flipped_near,
+        untangle=untangled,
+        max_relative_residual_honoured=max(honoured, default=0.0) / float(placed.size),
+        self_intersections=new_intersections,
+        surface_distance=to_target,
+        surface_distance_from_target=from_target,
     )
     note = f"calibrated ({method}, cage {cage_rule}) to {len(ids)} target feature points"
     if units is None:
@@ -440,59 +540,3 @@ def place_accessories(
         else:
             parts[name] = aligned
     return after.replace(parts=parts)
-
-
-def targets_from_model(target: FaceModel) -> dict[str, np.ndarray]:
-    """Another model's feature points as calibration targets."""
-    return {i: np.array(p) for i, p in target.positions().items()}
-
-
-def load_targets(
-    spec: str | Path,
-) -> tuple[dict[str, np.ndarray], str, FaceModel | None]:
-    """Calibration targets from a file or a model.
-
-    Returns ``(targets, description, target model or None)``; the model (when
-    the targets come with a mesh) lets the report measure surface distance.
-
-    ``spec`` may be
-
-    - our feature-point file ``*.fp.json`` (its stored positions are used; no
-      mesh needed),
-    - an Xface ``.fdp`` (it holds vertex indices, so the rest mesh its
-      ``<source>`` names, next to it, is read for the positions),
-    - any model :func:`workbench.datasets.resolve_model` accepts (a mesh file
-      with its feature points, or an embedded dataset name).
-    """
-    from workbench.datasets import resolve_model
-
-    path = Path(spec)
-    name = path.name.lower()
-    if path.exists() and name.endswith(".fp.json"):
-        from workbench.io.points import parse_points
-
-        doc = parse_points(path)
-        missing = [r.id for r in doc.points if r.position is None]
-        if missing:
-            raise FeaturePointError(
-                f"{path}: points {', '.join(missing)} have no position; use the mesh instead"
-            )
-        targets = {r.id: np.asarray(r.position, dtype=np.float64) for r in doc.points}
-        return targets, str(path), None
-    if path.exists() and name.endswith(".fdp"):
-        from workbench.io import load_model
-        from workbench.io.xface_fdp import read_fdp_file
-
-        fdp = read_fdp_file(path)
-        meshes = [f for e in fdp.entities if e.alias.lower() == "rest" for f, _ in e.meshes]
-        meshes = meshes or [f for e in fdp.entities for f, _ in e.meshes]
-        mesh = next((path.parent / f for f in meshes if (path.parent / f).exists()), None)
-        if mesh is None:
-            raise WorkbenchError(
-                f"{path}: an .fdp holds vertex indices, not positions, and its mesh "
-                f"({', '.join(meshes) or 'none named'}) is not next to it"
-            )
-        target = load_model(mesh, points=path)
-        return targets_from_model(target), f"{path} on {mesh.name}", target
-    target = resolve_model(spec)
-    return targets_from_model(target), str(spec), target

@@ -1,8 +1,8 @@
 """Calibration targets from two photos: a front view and a side view.
 
 Each photo comes with a JSON sidecar of 2D feature-point positions in pixels
-(picked by hand in the web workbench, or written by
-:func:`workbench.view.render.render_photo` for test photos)::
+(picked by hand in the web workbench, or written with the test photos by
+``render_photo`` in ``tests/photoshoot.py``)::
 
     {
       "format": "facewb-photo-points", "version": 1,

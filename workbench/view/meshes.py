@@ -2,16 +2,10 @@
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
+import pyvista as pv
 
 from workbench.model import FaceModel, Part
-
-# VTK otherwise tries an X display first and logs "bad X server connection".
-os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
-
-import pyvista as pv  # noqa: E402
 
 
 def part_to_polydata(part: Part, vertices: np.ndarray | None = None) -> pv.PolyData:

@@ -31,7 +31,9 @@ from workbench.errors import WorkbenchError
 from workbench.model import FaceModel, Part
 from workbench.view.meshes import part_to_polydata
 
-# VTK otherwise tries an X display first and logs "bad X server connection".
+# VTK otherwise tries an X display first and logs "bad X server connection". Set here
+# only: every plotter comes from make_plotter, and VTK reads the variable when it makes
+# the first render window (not when pyvista is imported).
 os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
 
 import pyvista as pv  # noqa: E402
@@ -339,63 +341,6 @@ def render_model(
         Optional deformed vertex positions by part name.
     """
     return write_png(model_image(model, size, view, labels, vertices), path)
-
-
-def render_photo(
-    model: FaceModel,
-    view: str,
-    path: str | Path,
-    size: tuple[int, int] = (800, 800),
-):
-    """Render a front or side "photo" with an orthographic camera, and its 2D feature points.
-
-    The test photos of the two-photo calibration: the picture is written to
-    ``path`` and the returned :class:`workbench.prepare.photos.PhotoPoints` holds the
-    exact pixel positions of the feature points that face the camera and the
-    camera itself (write it with :func:`workbench.prepare.photos.write_photo_points`).
-
-    Parameters
-    ----------
-    model
-        The model to photograph.
-    view
-        ``"front"`` or ``"side"`` (camera on +x, the face's left).
-    path
-        Output PNG.
-    size
-        (width, height) pixels.
-    """
-    from workbench.prepare.photos import OrthoCamera, PhotoPoints
-
-    if view not in ("front", "side"):
-        raise ValueError(f"photos are front or side views, not {view!r}")
-    w, h = size
-    pl = make_plotter(size)
-    try:
-        add_model(pl, model)
-        set_view(pl, model, view)
-        lo, hi = model.bounds
-        centre = (lo + hi) / 2
-        half_height = float(np.linalg.norm(hi - lo)) / 2 * 1.05
-        pl.camera.parallel_projection = True
-        pl.camera.parallel_scale = half_height
-        screenshot(pl, path)
-        eye = np.array(pl.camera.position)
-    finally:
-        pl.close()
-    s = (h / 2) / half_height  # pixels per model unit
-    # The focal point (box centre) projects to the image centre.
-    hc = centre[0] if view == "front" else -centre[2]
-    cam = OrthoCamera(view, s, w / 2 - s * hc, h / 2 + s * centre[1])
-    from workbench.mpeg4 import feature_point
-
-    # A profile shows the midline points on its outline (nose tip, chin): their normals are
-    # at right angles to the view, so a side photo keeps the midline to about 10 degrees past.
-    ids = [i for i, c in facing_cosines(model, eye).items()
-           if c > 0 or (view == "side" and c > -0.17 and feature_point(i).side == "M")]
-    uv = cam.project(np.array([model.position(i) for i in ids]))
-    points = {i: (float(u), float(v)) for i, (u, v) in zip(ids, uv, strict=True)}
-    return PhotoPoints(view, (w, h), points, cam, Path(path).name)
 
 
 # -- plugin layers -------------------------------------------------------------
