@@ -45,6 +45,7 @@ OBJ_CASES = {
     "nan_vertex.obj": (ParseError, 2, "a finite number in a vertex, found 'nan'"),
     "too_few_corners.obj": (ParseError, 4, "at least 3 vertex references after 'f'"),
     "vertex_two_numbers.obj": (ParseError, 2, "3, 4 or 6 numbers after 'v'"),
+    "vertex_backtrack.obj": (ParseError, 2, "a number in a vertex, found '1x'"),
     "vt_out_of_range.obj": (ParseError, 5, "a vt index in 1..1"),
     "vn_out_of_range.obj": (ParseError, 5, "a vn index in 1..1"),
     "meta_bad_pivot.obj": (ParseError, 2, "pivot as 3 numbers x,y,z, found '1,2'"),
@@ -234,6 +235,8 @@ WFM_CASES = {
     "unit_vertex_out_of_range.wfm": (ParseError, 17, "a vertex index in 0..2 in "
                                      "'AUV0 test unit', found '9'"),
     "vertex_two_numbers.wfm": (ParseError, 4, "'x y z' in the vertex list"),
+    "uncounted_parameters_nan.wfm": (ParseError, 13, "a finite number in animation "
+                                     "parameters, found 'nan'"),
 }
 
 

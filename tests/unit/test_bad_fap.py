@@ -45,6 +45,14 @@ EXPECTED: dict[str, tuple[int | None, str]] = {
     "viseme_not_integer.fap": (3, "integer fields for FAP 1"),
     "expression_range.fap": (3, "expression_intensity1 must be in 0..63, got 64"),
     "headerless_bad_mask.fap": (1, "mask token 0 or 1 for FAP 1, found '3'"),
+    # issue 13: rates, gaps and values no player can honour; hostile bytes
+    "header_fps_huge.fap": (1, "frame rate (fps) as the 3rd header field, 0.1 to 1000"),
+    "header_fps_tiny.fap": (1, "frame rate (fps) as the 3rd header field, 0.1 to 1000"),
+    "frame_gap.fap": (5, "a frame number at most 90000 after 0 (the frame on line 3)"),
+    "value_huge.fap": (5, "a value for FAP 4 within 100x its standard range"),
+    "value_line_backtrack.fap": (3, "a number for FAP 16, found '12x'"),
+    "value_nul.fap": (3, "a number for FAP 4, found '3\\x004'"),
+    "line_100.fap": (100, "integer frame count as the last header field, found 'one'"),
 }
 
 
