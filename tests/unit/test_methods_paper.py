@@ -51,6 +51,7 @@ def bfs_hops(F: np.ndarray, n: int, seed: int) -> np.ndarray:
 
 def test_paper_is_hop_region_cap_natural_neighbours_with_raw_sibson_weights(face):
     rig = methods.build(face, "paper", depth=DEPTH)
+    face = rig.model  # the rig's model (it may derive feature points)
     V, F = face.skin.vertices, face.skin.faces
     kin = rig.kinematics
     sites, owners = feature_sites(face, kin.fp_ids)

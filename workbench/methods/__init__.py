@@ -165,8 +165,11 @@ def build(model: FaceModel, method: str = DEFAULT_METHOD, **params: Any):
     m = load_method(method)
     values = resolve_params(m, params)
     base = base_rig(model)
-    W = m.weights(model, base, **values)
+    # The rig's own model: the rig may complete it (feature points derived from the
+    # standard's location constraints), and the columns follow its points.
+    face = base.model
+    W = m.weights(face, base, **values)
     if W is base.W:
         return base
     shown = ", ".join(f"{k}={v}" for k, v in values.items())
-    return rig_from_weights(model, base, W, method, (f"{method}: {shown}",) if shown else ())
+    return rig_from_weights(face, base, W, method, (f"{method}: {shown}",) if shown else ())
