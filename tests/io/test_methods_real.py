@@ -1,8 +1,8 @@
 """Every deformation method on the real third-party models: each feature point moves by
 exactly its FAP (<= 1e-9 FAPU) for every single-point FAP the model can show, and the rigid
 parts (eyeballs, teeth, tongue) move as today's rig moves them. (generic-a/b are covered by
-the study's own check, whose
-report gives the largest error per method; tests/unit/test_methods.py covers a synthetic face.)
+the study's own check, whose report gives the largest error per method;
+tests/unit/test_methods.py covers a synthetic face.)
 """
 
 from __future__ import annotations
