@@ -1,0 +1,128 @@
+"""Imported heads animate like the generic faces (issue 14): lids that do not fold, parts that
+follow the skin, `pose --report`, and the reason a FAP does nothing."""
+
+from __future__ import annotations
+
+import json
+from functools import lru_cache
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from workbench.animation.quality import pose_changes
+from workbench.animation.rig import build_rig
+from workbench.datasets import resolve_model
+from workbench.io import load_model, save_model
+from workbench.prepare.openings import eye_openings
+
+LIDS = {  # FAP -> (eye, lid it moves)
+    "close_t_l_eyelid": ("left", "upper"), "close_t_r_eyelid": ("right", "upper"),
+    "close_b_l_eyelid": ("left", "lower"), "close_b_r_eyelid": ("right", "lower"),
+}
+CORNERS = ("3.7", "3.8", "3.11", "3.12")
+SONG_LASHES = ("song_eyeblow_upper-FACES", "song_eyeblow_lower-FACES")
+
+
+@lru_cache(maxsize=1)
+def _song(wrl: str, fdp: str):
+    m = load_model(wrl, fdp)
+    return m, build_rig(m)
+
+
+@lru_cache(maxsize=1)
+def _cornerless(name: str):
+    m = resolve_model(name)
+    m = m.with_feature_points({k: v for k, v in m.feature_points.items() if k not in CORNERS})
+    return m, build_rig(m)
+
+
+@pytest.fixture
+def song(third_party):
+    return _song(str(third_party("crystal_ttvs", "song.WRL")),
+                 str(third_party("crystal_ttvs", "song.fdp")))
+
+
+def _check_lid(model, rig, fap: str, value: float, folds: bool = False) -> dict:
+    eye, lid = LIDS[fap]
+    op = eye_openings(model)[eye]
+    other = op.lower if lid == "upper" else op.upper
+    posed = rig.pose({fap: value})
+    changes = pose_changes(model, posed)
+    skin = model.skin
+    if not folds:
+        assert {k: c.flipped_triangles for k, c in changes.items() if c.flipped_triangles} == {}
+    moved = np.linalg.norm(posed[skin.name][other] - skin.vertices[other], axis=1)
+    assert moved.max() == 0.0, f"{fap}: the other lid moved by {moved.max():.3g}"
+    assert changes[skin.name].max_displacement > 0
+    return changes
+
+
+@pytest.mark.parametrize("fap", list(LIDS))
+def test_song_lids_close_without_folds_or_touching_the_other_lid(song, fap):
+    m, rig = song
+    assert {"3.7", "3.8", "3.11", "3.12"} <= set(rig.model.feature_points)  # derived
+    _check_lid(m, rig, fap, 512)
+
+
+@pytest.mark.parametrize("fap", list(LIDS))
+def test_lids_of_a_head_without_corner_points(fap):
+    """generic-a with 3.7/3.8/3.11/3.12 removed lids as well as with them: the derived
+    corners are the removed ones, so the pose is the same, the other lid stays, and the
+    upper lids fold nothing. (Raising a lower lid by 512 folds 2 triangles on generic-a
+    even with its own corners: the rig's, not the corners'.)"""
+    m, rig = _cornerless("generic-a")
+    lower = LIDS[fap][1] == "lower"
+    changes = _check_lid(m, rig, fap, 512, folds=lower)
+    full = resolve_model("generic-a")
+    want = pose_changes(full, build_rig(full).pose({fap: 512}))
+    assert changes == want
+
+
+def test_song_eyelashes_move_with_their_lid(song):
+    m, rig = song
+    upper, lower = (m.parts[n] for n in SONG_LASHES)
+    posed = rig.pose({"close_t_l_eyelid": 512})
+    lid_drop = m.fapu().unit("IRISD") * 512  # 3.1 goes down by this much
+    left = upper.vertices[:, 0] > 0
+    d = posed[upper.name] - upper.vertices
+    # the left upper lashes come down with the lid, the right ones stay
+    assert d[left, 1].min() < -0.8 * lid_drop
+    assert np.abs(d[~left]).max() == 0.0
+    assert np.abs(posed[lower.name] - lower.vertices).max() < 0.05 * lid_drop
+    # raising an eyebrow does not pull the lashes off the lid
+    assert pose_changes(m, rig.pose({"raise_l_i_eyebrow": 200}))[upper.name].flipped_triangles == 0
+
+
+def test_pose_report_and_what_is_missing(song, tmp_path):
+    from workbench.cli import app
+
+    m, _ = song
+    runner = CliRunner()
+    report = tmp_path / "r.json"
+    res = runner.invoke(app, ["pose", m.provenance.source, "--points",
+                              _fdp(m),
+                              "--fap", "open_jaw=400", "--size", "160x120",
+                              "-o", str(tmp_path / "p.png"), "--report", str(report)])
+    assert res.exit_code == 0, res.output
+    d = json.loads(report.read_text())
+    assert set(d["parts"]) == set(m.parts)
+    jaw = d["parts"]["song_teeth_lower-FACES"]
+    assert jaw["moved_vertices"] == m.parts["song_teeth_lower-FACES"].n_vertices
+    assert jaw["flipped_triangles"] == 0 and jaw["max_displacement"] > 0
+    assert d["parts"]["song_teeth_upper-FACES"]["moved_vertices"] == 0
+    # the same head written without its declared FAPU: open_jaw's unit is what is missing
+    bare = m.replace(declared_fapu={})
+    save_model(bare, tmp_path / "bare.wrl")
+    res = runner.invoke(app, ["pose", str(tmp_path / "bare.wrl"), "--fap", "open_jaw=400",
+                              "--size", "160x120", "-o", str(tmp_path / "q.png")])
+    assert res.exit_code == 0, res.output
+    text = " ".join(res.output.split())
+    assert "FAP 3 (open_jaw) has no effect" in text and "its unit MNS cannot be measured" in text
+    assert "feature point is missing" not in text
+
+
+def _fdp(m) -> str:
+    from pathlib import Path
+
+    return str(Path(m.provenance.source).with_suffix(".fdp"))
