@@ -106,3 +106,110 @@ def decode_cmd(
         where = (f"resumed at byte {x.resumed_offset}, {x.frames_lost} frames lost"
                  if x.resumed_offset is not None else "not resumed")
         out.print(f"[yellow]lost: {x.reason}; {where}[/yellow]", soft_wrap=True)
+
+
+stream_app = typer.Typer(help="Live FAP streams over WebSocket (send, receive, relay).",
+                         no_args_is_help=True)
+app.add_typer(stream_app, name="stream")
+
+
+@stream_app.command("send")
+def stream_send(
+    file: Annotated[Path, typer.Argument(help=".fap file or .fba stream")],
+    to: Annotated[str, typer.Option("--to", help="ws://HOST:PORT/... of a receiver or relay "
+                                    "(a relay's sender path is /send).")],
+    quant: QuantOpt = 4,
+    intra_every: Annotated[int, typer.Option(
+        "--intra-every", help="An intra frame at least every N frames (where late receivers "
+        "start).")] = 25,
+    fps: FpsOpt = None,
+    speed: Annotated[float, typer.Option("--speed", help="Play this many times real time.")
+                     ] = 1.0,
+    as_json: JsonOpt = False,
+) -> None:
+    """Play a stream in real time (its fps) to a WebSocket receiver: one coded frame per
+    message."""
+    import asyncio
+
+    from workbench.coding.live import prepare, send_stream
+
+    if not speed > 0:
+        raise WorkbenchError(f"--speed must be positive, got {speed}")
+    prep = prepare(file, quant=quant, intra_every=intra_every, fps=fps)
+    rep = asyncio.run(send_stream(to, prep, realtime=True, speed=speed))
+    rep = {"input": str(file), "to": to, "fps": prep.fps, **rep}
+    if as_json:
+        print_json(rep)
+        return
+    out.print(f"sent {rep['frames']} frames ({rep['bytes']} bytes) to {to} in "
+              f"{rep['seconds']:.2f} s: {rep['kbit_s']:.2f} kbit/s with message headers")
+
+
+@stream_app.command("receive")
+def stream_receive(
+    output: Annotated[Path, typer.Option("-o", "--output", help="The .fap file to write.")],
+    port: Annotated[int | None, typer.Option("--port", help="Port to listen on.")] = None,
+    source: Annotated[str | None, typer.Option(
+        "--from", help="Instead of listening, watch ws://HOST:PORT/watch of a relay.")] = None,
+    host: Annotated[str, typer.Option("--host", help="Address to listen on.")] = "127.0.0.1",
+    frames: Annotated[int | None, typer.Option(
+        "--frames", help="Stop after this many frames (default: when the sender leaves).")
+    ] = None,
+    timeout: Annotated[float, typer.Option(
+        "--timeout", help="Give up after this many seconds.")] = 3600.0,
+    as_json: JsonOpt = False,
+) -> None:
+    """Record one live stream to a .fap file."""
+    import time
+
+    from workbench.coding.live import LiveReceiver, record_to_fap
+
+    if (port is None) == (source is None):
+        raise WorkbenchError("give --port (listen) or --from URL (watch a relay)")
+    rx = LiveReceiver(host, port or 0, record=True)
+    rx.watch(source) if source else rx.start()
+    try:
+        seen = False
+        deadline = time.monotonic() + timeout
+        if not as_json:
+            out.print(f"receiving on {rx.url}")
+        while time.monotonic() < deadline:
+            if frames is not None and rx.wait_frames(frames, 0.2):
+                break
+            if frames is None:
+                time.sleep(0.2)
+            st = rx.stats()
+            seen = seen or st.connected
+            if frames is None and seen and not st.connected:
+                break
+        st = rx.stats()
+    finally:
+        rx.stop()
+    n = record_to_fap(rx, output)
+    rep = {"output": str(output), "n_frames": n, **st.as_dict()}
+    if as_json:
+        print_json(rep)
+        return
+    lat = "—" if st.latency_ms_mean is None else f"{st.latency_ms_mean:.1f} ms"
+    out.print(f"[bold]{output}[/bold]: {n} frames; dropped {st.frames_dropped}; mean latency "
+              f"{lat}")
+
+
+@stream_app.command("relay")
+def stream_relay(
+    port: Annotated[int, typer.Option("--port", help="Port to listen on (sender: /send, "
+                                      "watchers: any other path).")],
+    host: Annotated[str, typer.Option("--host", help="Address to listen on.")] = "127.0.0.1",
+    queue: Annotated[int, typer.Option(
+        "--queue", help="Frames buffered per watcher before it drops to the next intra frame.")
+    ] = 32,
+    seconds: Annotated[float | None, typer.Option(
+        "--seconds", help="Stop after this many seconds (default: Ctrl-C).")] = None,
+) -> None:
+    """Fan one live stream out to several watchers without head-of-line blocking."""
+    from workbench.coding.live import Relay, run_forever
+
+    with Relay(host, port, queue_size=queue) as relay:
+        out.print(f"relay on ws://{host}:{relay.port}/ (sender: /send)")
+        run_forever(relay, until=seconds)
+        out.print(f"forwarded {relay.forwarded} messages")

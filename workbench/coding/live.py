@@ -165,6 +165,18 @@ async def send_stream(url: str, prepared: Prepared, realtime: bool = True,
 # -- receiving -------------------------------------------------------------------------------
 
 
+def warm_up() -> None:
+    """Code and decode a two-frame stream once, so that the numba kernels are loaded before
+    the first live frame arrives (else its latency includes loading them, about a second)."""
+    from workbench.animation.fap import FapSequence, FapStream, frame_from_values
+    from workbench.coding.encode import encode
+
+    frames = [frame_from_values({"open_jaw": 10.0 * i}, number=i) for i in range(2)]
+    dec = MessageDecoder()
+    for m in encode(FapSequence(FapStream("2.1", "warm-up", 25.0, 2, 0), frames)).messages():
+        dec.feed(m)
+
+
 @dataclass(frozen=True)
 class LiveStats:
     """What a receiver has seen.
@@ -220,6 +232,9 @@ class _Loop:
         except OSError as exc:
             self.stop()
             raise LiveError(f"cannot listen: {exc.strerror or exc}") from None
+        except LiveError:
+            self.stop()
+            raise
 
     @property
     def port(self) -> int:
@@ -286,9 +301,10 @@ class LiveReceiver:
 
     # lifecycle
     def start(self) -> LiveReceiver:
-        """Listen (returns once the port is bound)."""
+        """Listen (returns once the port is bound and the decoder is warm)."""
         from websockets.asyncio.server import serve
 
+        warm_up()
         async def make():
             return await serve(self._handler, self.host, self._port, max_size=None,
                                compression=None, close_timeout=1)
@@ -296,9 +312,31 @@ class LiveReceiver:
         self._loop.start(make)
         return self
 
+    def watch(self, url: str) -> LiveReceiver:
+        """Instead of listening, connect to ``url`` (a relay's watcher path) and receive
+        from there (returns once connected)."""
+        from websockets.asyncio.client import connect
+
+        warm_up()
+        self._url = url
+
+        async def make():
+            try:
+                ws = await connect(url, max_size=None, compression=None)
+            except (OSError, ValueError) as exc:
+                raise LiveError(f"cannot connect to {url}: {exc}") from None
+            self._client = asyncio.ensure_future(self._handler(ws))
+
+        self._loop.start(make)
+        return self
+
     def stop(self) -> None:
-        """Close the endpoint and its connections."""
-        self._loop.stop()
+        """Close the endpoint (or the connection) and its connections."""
+        def cancel() -> None:
+            if getattr(self, "_client", None) is not None:
+                self._client.cancel()
+
+        self._loop.stop(cancel)
 
     def __enter__(self) -> LiveReceiver:
         return self.start()
@@ -313,8 +351,8 @@ class LiveReceiver:
 
     @property
     def url(self) -> str:
-        """``ws://host:port/`` of the endpoint."""
-        return f"ws://{self.host}:{self.port}/"
+        """``ws://host:port/`` of the endpoint (or the URL watched)."""
+        return getattr(self, "_url", None) or f"ws://{self.host}:{self.port}/"
 
     # what a UI polls
     def latest(self) -> FapFrame | None:
@@ -353,7 +391,7 @@ class LiveReceiver:
 
     # the server side
     async def _handler(self, ws) -> None:
-        decoder = MessageDecoder(f"ws://{self.host}:{self.port}")
+        decoder = MessageDecoder(self.url)
         expected: int | None = None
         with self._lock:
             self._connected += 1
