@@ -115,6 +115,8 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from workbench.animation.fap import FapFrame
+from workbench.animation.followers import carry_followers
+from workbench.prepare.openings import with_eye_corners
 from workbench.animation.motion import Kinematics, Motion, kinematics, motion
 from workbench.errors import FeaturePointError, WorkbenchError
 from workbench.geometry import regions
@@ -331,7 +333,8 @@ class Rig:
                 _transform(V, T, res)
                 V = res
             out[name] = V
-        return out
+        # parts resting on the skin (eyelashes) are carried along by it
+        return carry_followers(self.model, out, H) if moving else out
 
     def deformed_model(self, x: FapFrame | Motion | np.ndarray | Mapping[int | str, float]
                        ) -> FaceModel:
@@ -659,6 +662,7 @@ def build_rig(
             f"{model.provenance.source or model.name}: model {model.name!r} has no feature "
             "points: FAPs act through them, so there is "
             "nothing to rig (give a feature-point file, e.g. NAME.fp.json or an Xface .fdp)")
+    model = with_eye_corners(model)  # lids need their corners (issue 14: song has none)
     kin = kinematics(model, copy_lips=copy_lips)
     notes: list[str] = []
     depth_mu = _distance(model, kin, depth, DEFAULT_DEPTH, "depth", notes)
