@@ -122,3 +122,10 @@ def test_unreadable_mandarin_is_one_clear_error(text, fragment):
     with pytest.raises(MandarinError) as info:
         read_text(text)
     assert fragment in str(info.value)
+
+
+def test_a_voice_that_fails_to_load_is_one_clear_error():
+    from workbench.speech.tts import TtsError
+
+    with pytest.raises(TtsError, match="voice 'no-such-voice' failed to load"):
+        synthesize("hello", "no-such-voice")

@@ -131,17 +131,8 @@ def say(
         from workbench.animation.rig import build_rig
 
         rig = build_rig(m)
-    written = []
-    if kinds["video"] is not None:
-        from workbench.view.speechvideo import speech_video
-
-        written.append(speech_video(rig, utt, kinds["video"], size=wh, view=view.value))
-    if kinds["fap"] is not None:
-        written.append(utt.write_fap(kinds["fap"]))
-    if kinds["wav"] is not None:
-        written.append(utt.write_wav(kinds["wav"]))
-    if report is not None:
-        from workbench.atomic import atomic_write
+    doc = None
+    if report is not None:  # before any file is written: a model without lips fails here
         from workbench.view.speechvideo import lip_gaps
 
         gaps = lip_gaps(rig, utt.frames)
@@ -154,6 +145,18 @@ def say(
             "frames": [{"t_ms": round(float(t), 3), "lip_gap_mns": round(float(g), 5)}
                        for t, g in zip(utt.times_ms, gaps, strict=True)],
         }
+    written = []
+    if kinds["video"] is not None:
+        from workbench.view.speechvideo import speech_video
+
+        written.append(speech_video(rig, utt, kinds["video"], size=wh, view=view.value))
+    if kinds["fap"] is not None:
+        written.append(utt.write_fap(kinds["fap"]))
+    if kinds["wav"] is not None:
+        written.append(utt.write_wav(kinds["wav"]))
+    if doc is not None:
+        from workbench.atomic import atomic_write
+
         with atomic_write(report) as fh:
             json.dump(doc, fh, indent=1)
             fh.write("\n")
