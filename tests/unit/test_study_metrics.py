@@ -78,6 +78,12 @@ def test_dependence_of_equal_and_shifted_fields():
     # x vs mean(b, c): vertex 0 mean is b's 0.5, vertices 1-3 mean 0.25 -> diffs 0.5, .75 x3
     assert d3["x"] == pytest.approx(math.sqrt((0.25 + 3 * 0.5625) / 4) / 2)
     assert math.isnan(metrics.dependence({"x": a}, 1.0)["x"])
+    # a fixed domain: vertices 0-7, the four that differ by 0.5 and four still ones
+    dom = np.arange(n) < 8
+    d = metrics.dependence({"x": a, "y": b}, 1.0, dom)
+    assert d["x"] == pytest.approx(math.sqrt(4 * 0.25 / 8))
+    ref = np.array([[0.0, 0, 0], [1, 0, 0], [3, 0, 0]])
+    assert metrics.comparison_domain(ref, ref[0], 1.0).tolist() == [True, True, False]
 
 
 def test_carried_field_rotates_and_masks():

@@ -44,8 +44,11 @@ BAND = 0.25
 #: A reference vertex is covered by a calibrated model when one of its vertices lies within
 #: this fraction of the reference's ES0.
 COVER = 0.08
-#: Where the union of two fields moves by more than this fraction of the FP motion, their
-#: difference counts (the support of the comparison).
+#: Fields of a FAP are compared over the reference vertices within this many ES0 of its
+#: feature point on the reference (:func:`comparison_domain`).
+DOMAIN = 1.0
+#: Without such a domain (``.fap`` frames), where either of two fields moves by more than
+#: this fraction of the FP motion their difference counts.
 SUPPORT = 1e-2
 
 
@@ -275,8 +278,9 @@ def carried_field(field: np.ndarray, unit: float, carry: CarryOver) -> np.ndarra
     return out
 
 
-def dependence(fields: Mapping[str, np.ndarray], motion: float) -> dict[str, float]:
-    """Each model's field against the mean of the others', RMS over their support / motion.
+def dependence(fields: Mapping[str, np.ndarray], motion: float,
+               domain: np.ndarray | None = None) -> dict[str, float]:
+    """Each model's field against the mean of the others', RMS over a domain / motion.
 
     Parameters
     ----------
@@ -284,13 +288,18 @@ def dependence(fields: Mapping[str, np.ndarray], motion: float) -> dict[str, flo
         Model name -> :func:`carried_field` (n_ref, 3), FAPU, NaN where not covered.
     motion
         The FAP's feature-point motion, FAPU.
+    domain
+        (n_ref,) bool: the reference vertices compared (:func:`comparison_domain`, the same
+        for every method, so that a method moving more skin is not rewarded with a larger,
+        quieter domain). ``None``: where either field moves by more than :data:`SUPPORT` of
+        the motion.
 
     Returns
     -------
     dict
-        Model name -> RMS of ``|f_model - mean(f_others)|`` over the reference vertices
-        both cover where either moves by more than :data:`SUPPORT` of the motion, divided by
-        ``motion``. NaN for a model with no other model to compare with, or no support.
+        Model name -> RMS of ``|f_model - mean(f_others)|`` over the domain's vertices both
+        cover, divided by ``motion``. NaN for a model with no other model to compare with, or
+        nothing to compare.
     """
     names = list(fields)
     out: dict[str, float] = {}
@@ -308,11 +317,20 @@ def dependence(fields: Mapping[str, np.ndarray], motion: float) -> dict[str, flo
         mean = mean / np.maximum(cnt, 1)[:, None]
         both = valid[i] & (cnt > 0)
         mine = np.where(valid[i][:, None], stack[i], 0.0)
-        support = both & ((np.linalg.norm(mine, axis=1) > SUPPORT * motion)
-                          | (np.linalg.norm(mean, axis=1) > SUPPORT * motion))
+        if domain is not None:
+            support = both & domain
+        else:
+            support = both & ((np.linalg.norm(mine, axis=1) > SUPPORT * motion)
+                              | (np.linalg.norm(mean, axis=1) > SUPPORT * motion))
         if not support.any():
             out[k] = float("nan")
             continue
         diff = np.linalg.norm(mine[support] - mean[support], axis=1)
         out[k] = float(np.sqrt(np.mean(diff ** 2)) / motion)
     return out
+
+
+def comparison_domain(reference_skin: np.ndarray, centre: np.ndarray, radius: float
+                      ) -> np.ndarray:
+    """(n_ref,) bool: reference skin vertices within ``radius`` (its units) of ``centre``."""
+    return np.linalg.norm(reference_skin - centre, axis=1) <= radius

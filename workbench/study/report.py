@@ -38,6 +38,8 @@ RENDER_FAPS = (4, 12, 19, 31)
 WORST = 3
 #: Size of one model's viewport in the renders, pixels.
 TILE = (260, 300)
+#: Camera zoom on each model (whole heads leave the face small at 1).
+ZOOM = 1.3
 #: Colour map of displacement fractions (perceptually uniform, dark = still).
 CMAP = "viridis"
 
@@ -86,7 +88,7 @@ def _add_posed(pl, method, params, label, spec, fap, value) -> None:
         model = rig.model
         if fap not in rig.kinematics.supported:
             render.add_model(pl, model)
-            render.set_view(pl, model, "front")
+            render.set_view(pl, model, "front", zoom=ZOOM)
             pl.add_text(f"{label}: no FAP {fap}", position="upper_left", font_size=9,
                         color="black")
             return
@@ -96,7 +98,7 @@ def _add_posed(pl, method, params, label, spec, fap, value) -> None:
         mag = np.linalg.norm(posed[model.skin.name] - model.skin.vertices, axis=1) / motion
         render.add_model(pl, model, vertices=posed, skin_scalars=mag, cmap=CMAP,
                          clim=(0.0, 1.0), show_scalar_bar=False)
-        render.set_view(pl, model, "front")
+        render.set_view(pl, model, "front", zoom=ZOOM)
     except Exception as exc:
         title = f"{label}: {type(exc).__name__}"
     pl.add_text(title, position="upper_left", font_size=9, color="black")
@@ -135,24 +137,26 @@ def per_fap_dependence(result: StudyResult) -> dict[str, dict[int, float]]:
 
 
 def plot_index_by_fap(result: StudyResult, path: Path) -> Path:
-    """Bars of the per-FAP dependence, one colour per method."""
+    """Per FAP (one row each), the dependence of each method (one marker colour each)."""
     from workbench import mpeg4
 
     plt = _plt()
     per = per_fap_dependence(result)
     meths = method_order([m for m in result.plan.methods if m in per])
     faps = sorted({f for d in per.values() for f in d})
-    fig, ax = plt.subplots(figsize=(max(8.0, 0.28 * len(faps) * max(1, len(meths)) / 2), 4.2))
-    w = 0.8 / max(1, len(meths))
-    x = np.arange(len(faps))
+    fig, ax = plt.subplots(figsize=(7.5, 1.2 + 0.17 * len(faps)))
+    y = np.arange(len(faps))
+    markers = "oDs^v<>pPX*h"
     for i, m in enumerate(meths):
-        ax.bar(x + (i - (len(meths) - 1) / 2) * w, [per[m].get(f, np.nan) for f in faps], w,
-               label=f"{m} (index {result.index.get(m, math.nan):.3f})")
-    ax.set_xticks(x, [f"{f} {mpeg4.fap(f).name}" for f in faps], rotation=90, fontsize=7)
-    ax.set_ylabel("cross-model dependence\n(RMS difference / FP motion)")
-    ax.set_title("Model dependence per FAP (mean over models)")
-    ax.legend(fontsize=8)
-    ax.grid(axis="y", alpha=0.3)
+        ax.plot([per[m].get(f, np.nan) for f in faps], y, markers[i % len(markers)],
+                ms=4.5, alpha=0.85, label=f"{m} (index {result.index.get(m, math.nan):.3f})")
+    ax.set_yticks(y, [f"{f} {mpeg4.fap(f).name}" for f in faps], fontsize=7)
+    ax.invert_yaxis()
+    ax.set_xlabel("cross-model dependence (RMS difference / FP motion), mean over models")
+    ax.set_title("Model dependence per FAP", fontsize=10)
+    ax.legend(fontsize=7, loc="lower right")
+    ax.grid(axis="x", alpha=0.3)
+    ax.set_xlim(left=0)
     return _save(fig, path)
 
 

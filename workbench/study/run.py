@@ -174,9 +174,29 @@ def run_study(plan: StudyPlan, scheduler: str = "local", cache_dir: str | Path |
     return _assemble(plan, facts, units, faps, time.perf_counter() - t0)
 
 
+def _domains(plan: StudyPlan, keys: set[str]) -> dict[str, np.ndarray]:
+    """Comparison domain of each single-FAP key on the reference face
+    (:func:`workbench.study.metrics.comparison_domain`); frames have none."""
+    from workbench import mpeg4
+
+    ref = job.load(job.model_spec(plan.reference))
+    skin = ref.skin
+    radius = metrics.DOMAIN * job._es0(ref)
+    out = {}
+    for key in keys:
+        if not key.startswith("fap:"):
+            continue
+        fp = ref.feature_points.get(mpeg4.fap(int(key[4:])).fp)
+        if fp is not None and fp.part == skin.name:
+            out[key] = metrics.comparison_domain(skin.vertices, skin.vertices[fp.vertex], radius)
+    return out
+
+
 def _assemble(plan, facts, units, faps, seconds) -> StudyResult:
     dep: dict[tuple[str, str, str], float] = {}
     fields: dict[tuple[str, str, str], np.ndarray] = {}
+    keys = {e.key for u in units.values() for e in u.evaluations}
+    domains = _domains(plan, keys) if keys else {}
     for m in plan.methods:
         by_key: dict[str, dict[str, np.ndarray]] = {}
         for (mm, label), u in units.items():
@@ -187,7 +207,7 @@ def _assemble(plan, facts, units, faps, seconds) -> StudyResult:
                     by_key.setdefault(e.key, {})[label] = e.field / e.motion
                     fields[(m, label, e.key)] = e.field
         for key, fl in by_key.items():
-            for label, d in metrics.dependence(fl, 1.0).items():
+            for label, d in metrics.dependence(fl, 1.0, domains.get(key)).items():
                 dep[(m, label, key)] = d
     rows = []
     for (m, label), u in units.items():
