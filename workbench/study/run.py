@@ -226,15 +226,33 @@ def _assemble(plan, facts, units, faps, seconds) -> StudyResult:
         if f.status != "ok":
             for m in plan.methods:
                 rows.append(_empty_row(m, label, 0, f.status, f.error, "{}"))
+    return StudyResult(plan, rows, facts, units, method_index(rows, plan.methods), fields,
+                       seconds)
+
+
+def method_index(rows: Sequence[Mapping[str, Any]], methods: Sequence[str]) -> dict[str, float]:
+    """The model-dependence index per method: the mean over FAPs of the mean over models of
+    the dependence (single-FAP rows with a finite dependence)."""
     index = {}
-    for m in plan.methods:
+    for m in methods:
         per_fap: dict[int, list[float]] = {}
         for r in rows:
             if r["method"] == m and r["fap"] and np.isfinite(r["dependence"]):
                 per_fap.setdefault(r["fap"], []).append(r["dependence"])
         index[m] = float(np.mean([np.mean(v) for v in per_fap.values()])) if per_fap \
             else math.nan
-    return StudyResult(plan, rows, facts, units, index, fields, seconds)
+    return index
+
+
+def load_results(path: str | Path) -> StudyResult:
+    """A :class:`StudyResult` from a ``results.parquet`` (rows and index; no fields, no
+    per-model facts), for plots and one's own analysis."""
+    import pyarrow.parquet as pq
+
+    rows = pq.read_table(path).to_pylist()
+    plan = StudyPlan(models=tuple(dict.fromkeys(r["model"] for r in rows)),
+                     methods=tuple(dict.fromkeys(r["method"] for r in rows)))
+    return StudyResult(plan, rows, {}, {}, method_index(rows, plan.methods), {})
 
 
 def _empty_row(method, model, fap, status, error, params) -> dict[str, Any]:
