@@ -66,6 +66,8 @@ def info(model: ModelArg = None, points: PointsOpt = None, as_json: JsonOpt = Fa
         "non-manifold e/v",
         "components",
         "genus",
+        "texture",
+        "follows",
         title="parts",
     )
     for p in s["parts"]:
@@ -79,6 +81,8 @@ def info(model: ModelArg = None, points: PointsOpt = None, as_json: JsonOpt = Fa
             f"{topo['n_non_manifold_edges']}/{topo['n_non_manifold_vertices']}",
             str(topo["n_components"]),
             str(topo["genus"]),
+            p["texture"] or "—",
+            p["follows"],
         )
     out.print(t)
     fp = s["feature_points"]
@@ -105,6 +109,11 @@ def info(model: ModelArg = None, points: PointsOpt = None, as_json: JsonOpt = Fa
         out.print(t)
     else:
         out.print(f"constraints: none violated ({len(s['constraints_unchecked'])} not checkable)")
+    t = Table("rule", "status", "detail", title="neutral face")
+    colour = {"holds": "green", "off": "yellow", "not checkable": "dim"}
+    for c in s["neutral"]:
+        t.add_row(c["rule"], f"[{colour[c['status']]}]{c['status']}[/]", c["detail"])
+    out.print(t)
 
 
 @app.command()

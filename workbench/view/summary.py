@@ -8,22 +8,30 @@ FAPU (:mod:`workbench.mpeg4.fapu`) and violated location constraints
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 from workbench import mpeg4
+from workbench.animation.followers import part_follows
 from workbench.geometry import topology
 from workbench.model import FaceModel, fp_sort_key
+from workbench.prepare.neutral import neutral_report
 
 
 def summarize(model: FaceModel) -> dict[str, Any]:
     """Facts about ``model``; every value is JSON-serialisable.
 
     Keys: ``name, units, size, provenance, parts`` (list of ``{name, role,
-    n_vertices, n_faces, topology}``), ``feature_points`` (``{defined, missing,
+    n_vertices, n_faces, topology, texture, follows}``: ``texture`` the image's file name
+    or ``None``, ``follows`` what the part moves with,
+    :func:`workbench.animation.followers.part_follows`), ``feature_points`` (``{defined, missing,
     by_group, flagged}``), ``fapu`` (base distances in model units, ``None``
     where not measurable), ``fapu_units`` (per-FAPU model units, /1024),
-    ``fapu_problems``, ``fapu_notes``, ``constraints`` (violations), ``constraints_unchecked``.
+    ``fapu_problems``, ``fapu_notes``, ``constraints`` (violations), ``constraints_unchecked``,
+    ``neutral`` (list of ``{rule, status, detail}``, status ``holds``/``off``/``not
+    checkable``: :func:`workbench.prepare.neutral.neutral_report`).
     """
+    follows = part_follows(model)
     parts = []
     for p in model.parts.values():
         parts.append(
@@ -33,6 +41,8 @@ def summarize(model: FaceModel) -> dict[str, Any]:
                 "n_vertices": p.n_vertices,
                 "n_faces": p.n_faces,
                 "topology": topology.measure(p.vertices, p.faces).as_dict(),
+                "texture": None if p.texture is None else Path(p.texture).name,
+                "follows": follows[p.name],
             }
         )
     all_ids = [fp.id for fp in mpeg4.feature_points()]
@@ -70,4 +80,5 @@ def summarize(model: FaceModel) -> dict[str, Any]:
         "fapu_notes": list(fapu.notes),
         "constraints": [v.as_dict() for v in check.violations],
         "constraints_unchecked": [c.as_dict() for c in check.unchecked],
+        "neutral": [c.as_dict() for c in neutral_report(model)],
     }
