@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import sys
-import textwrap
 
+import fakedist
 import pytest
 
 from workbench.view.plugin import _LOADED, PluginLoadError, available, discover, load_plugin
@@ -13,12 +13,8 @@ from workbench.view.plugin import _LOADED, PluginLoadError, available, discover,
 @pytest.fixture
 def fake_distribution(tmp_path, monkeypatch):
     """Installs (on sys.path) a distribution declaring one good and one broken plugin."""
-    pkg = tmp_path / "fakewb_ext"
-    pkg.mkdir()
-    (pkg / "__init__.py").write_text("")
-    (pkg / "good.py").write_text(
-        textwrap.dedent(
-            """
+    fakedist.install(tmp_path, monkeypatch, "fakewb_ext", {
+        "good.py": """
             class Good:
                 name = "fake-good"
                 title = "Good"
@@ -27,29 +23,18 @@ def fake_distribution(tmp_path, monkeypatch):
 
                 def compute(self, session):
                     raise NotImplementedError
-            """
-        )
-    )
-    (pkg / "nocontract.py").write_text("class Half:\n    name = 'half'\n")
-    (pkg / "bad.py").write_text("raise RuntimeError('this plugin is broken on purpose')\n")
-    dist = tmp_path / "fakewb_ext-1.0.dist-info"
-    dist.mkdir()
-    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: fakewb-ext\nVersion: 1.0\n")
-    (dist / "entry_points.txt").write_text(
-        textwrap.dedent(
-            """
-            [facewb.plugins]
-            fake-good = fakewb_ext.good:Good
-            fake-bad = fakewb_ext.bad:Bad
-            fake-half = fakewb_ext.nocontract:Half
-            """
-        )
-    )
-    monkeypatch.syspath_prepend(str(tmp_path))
+            """,
+        "nocontract.py": "class Half:\n    name = 'half'\n",
+        "bad.py": "raise RuntimeError('this plugin is broken on purpose')\n",
+    }, """
+        [facewb.plugins]
+        fake-good = fakewb_ext.good:Good
+        fake-bad = fakewb_ext.bad:Bad
+        fake-half = fakewb_ext.nocontract:Half
+        """)
     yield
     _LOADED.clear()
-    for mod in [m for m in sys.modules if m.startswith("fakewb_ext")]:
-        del sys.modules[mod]
+    fakedist.uninstall("fakewb_ext")
 
 
 def test_discover_does_not_import(fake_distribution):

@@ -14,6 +14,7 @@ import subprocess
 import sys
 import textwrap
 
+import fakedist
 import pytest
 
 from workbench.view.plugin import (
@@ -79,33 +80,27 @@ def test_manifest_entry_agrees_with_its_class(name):
 def fake_distribution(tmp_path, monkeypatch):
     """A distribution with a manifest for one plugin, whose module must never be imported
     to list it, and one plugin without a manifest entry."""
-    pkg = tmp_path / "fakewb_lazy"
-    pkg.mkdir()
-    (pkg / "__init__.py").write_text("")
-    (pkg / "lazy.py").write_text("raise RuntimeError('imported to be listed')\n")
-    (pkg / "plain.py").write_text(textwrap.dedent(
-        """
-        from workbench.view.plugin import Param
-
-        class Plain:
-            name = "fake-plain"
-            title = "Plain"
-            description = "a plugin without a manifest entry"
-            parameters = (Param("depth", "int", 2, "hops", minimum=1),)
-
-            def compute(self, session, depth=2):
-                raise NotImplementedError
-        """))
-    (pkg / "manifest.json").write_text(json.dumps({"plugins": [{
+    manifest = {"plugins": [{
         "name": "fake-lazy", "title": "Lazy", "description": "listed, never imported",
         "parameters": [{"name": "mode", "kind": "choice", "default": "a",
-                        "choices": ["a", "b"]}]}]}))
-    (pkg / "broken.json").write_text("{ not json")
-    dist = tmp_path / "fakewb_lazy-1.0.dist-info"
-    dist.mkdir()
-    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: fakewb-lazy\nVersion: 1.0\n")
-    (dist / "entry_points.txt").write_text(textwrap.dedent(
-        """
+                        "choices": ["a", "b"]}]}]}
+    fakedist.install(tmp_path, monkeypatch, "fakewb_lazy", {
+        "lazy.py": "raise RuntimeError('imported to be listed')\n",
+        "plain.py": """
+            from workbench.view.plugin import Param
+
+            class Plain:
+                name = "fake-plain"
+                title = "Plain"
+                description = "a plugin without a manifest entry"
+                parameters = (Param("depth", "int", 2, "hops", minimum=1),)
+
+                def compute(self, session, depth=2):
+                    raise NotImplementedError
+            """,
+        "manifest.json": json.dumps(manifest),
+        "broken.json": "{ not json",
+    }, """
         [facewb.plugins]
         fake-lazy = fakewb_lazy.lazy:Lazy
         fake-plain = fakewb_lazy.plain:Plain
@@ -113,12 +108,10 @@ def fake_distribution(tmp_path, monkeypatch):
         [facewb.manifests]
         fakewb_lazy = fakewb_lazy:manifest.json
         fakewb_broken = fakewb_lazy:broken.json
-        """))
-    monkeypatch.syspath_prepend(str(tmp_path))
+        """)
     yield
     _LOADED.clear()
-    for mod in [m for m in sys.modules if m.startswith("fakewb_lazy")]:
-        del sys.modules[mod]
+    fakedist.uninstall("fakewb_lazy")
 
 
 def test_catalogue_reads_manifests_and_falls_back_to_importing(fake_distribution):
