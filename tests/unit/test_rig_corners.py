@@ -1,6 +1,6 @@
 """The skin beside the mouth corners (issue 5): no folds when a corner moves.
 
-- ``rig._exclude_masked`` against a brute-force oracle: the Sibson coordinates
+- ``influence.exclude_masked_sites`` against a brute-force oracle: the Sibson coordinates
   recomputed without the masked sites are the mean, over a threshold ``t`` uniform in
   [0, 1], of the diagram without the sites whose border factor is below ``t`` (the
   oracle samples ``t`` and recomputes each diagram from scratch), and they are
@@ -18,8 +18,9 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from workbench.animation import rig as rigmod
+from workbench.animation import influence as rigmod
 from workbench.animation.fap import frame_from_values
+from workbench.animation.rig import build_rig
 from workbench.geometry.cage import enclosing_cage
 from workbench.geometry.sibson import sibson_coordinates
 from workbench.geometry.topology import flipped_faces_against
@@ -92,15 +93,27 @@ def oracle(sites, V, dense, f, site_moves, samples: int = 16):
     return blended, done, pool
 
 
+def exclude(S, f, site_moves, sites, V):
+    """``exclude_masked_sites`` with the factors given as a dense (n, k) array; the
+    results as dense (n, M) arrays."""
+    col = np.repeat(np.arange(S.shape[1]), np.diff(S.indptr))
+    factors = np.ones(S.nnz)
+    fp = col < f.shape[1]
+    factors[fp] = f[S.indices[fp], col[fp]]
+    b, d = rigmod.exclude_masked_sites(S, factors, site_moves, sites, V)
+    return tuple(sp.csc_matrix((x, S.indices, S.indptr), shape=S.shape).toarray()
+                 for x in (b, d))
+
+
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_exclusion_is_the_mean_over_a_uniform_threshold(seed):
     sites, V, S, dense, f, site_moves, rows, w = exclusion_case(seed)
     want_b, want_d, pool = oracle(sites, V, dense, f, site_moves)
     assert pool, "the case must exclude something"
     assert (want_d > 0).any()
-    got_b, got_d = rigmod._exclude_masked(S, rows, w, site_moves, sites, V)
-    np.testing.assert_allclose(got_b.toarray(), want_b, atol=1e-12)
-    np.testing.assert_allclose(got_d.toarray(), want_d, atol=1e-12)
+    got_b, got_d = exclude(S, f, site_moves, sites, V)
+    np.testing.assert_allclose(got_b, want_b, atol=1e-12)
+    np.testing.assert_allclose(got_d, want_d, atol=1e-12)
 
 
 @pytest.mark.parametrize("seed", [3, 4])
@@ -123,15 +136,10 @@ def test_exclusion_is_continuous_in_the_factors(seed, end):
     for value in (end, end + (1e-9 if end == 0.0 else -1e-9)):
         g = f.copy()
         g[i, s] = value
-        rows, w = [], []
-        for c in range(len(site_moves)):
-            r = np.flatnonzero((dense[:, c] > 0) & (g[:, c] > 0))
-            rows.append(r)
-            w.append(dense[r, c] * g[r, c])
-        b, d = rigmod._exclude_masked(S, rows, w, site_moves, sites, V)
+        b, d = exclude(S, g, site_moves, sites, V)
         # the weights the rig goes on with: blended masked by the factor, plus done
-        results.append(b.toarray() * np.pad(g, ((0, 0), (0, len(sites) - g.shape[1])),
-                                             constant_values=1.0) + d.toarray())
+        results.append(b * np.pad(g, ((0, 0), (0, len(sites) - g.shape[1])),
+                                  constant_values=1.0) + d)
     assert np.abs(results[0] - results[1]).max() < 1e-7
 
 
@@ -154,7 +162,7 @@ CORNER_FRAMES = {
 def generic():
     from workbench.datasets import resolve_model
 
-    return [rigmod.build_rig(resolve_model(n)) for n in ("generic-a", "generic-b")]
+    return [build_rig(resolve_model(n)) for n in ("generic-a", "generic-b")]
 
 
 def flipped(rig, values) -> int:

@@ -316,6 +316,7 @@ def _one_query(
 def sibson_rows(
     X,
     start,
+    home,
     pts,
     verts,
     neigh,
@@ -348,7 +349,9 @@ def sibson_rows(
     status OVERFLOW (and its length in ``cnt``) for a second pass with more room.
     ``start[q]`` is a tetrahedron containing query q, -1 for outside the hull, or
     WALK: then the kernel walks there from the previous query's tetrahedron (mesh
-    vertices come in spatially coherent order, so walks are short).
+    vertices come in spatially coherent order, so walks are short), or from ``home[q]``
+    when the previous query had another home: several triangulations stacked in one set
+    of tables are disjoint, and ``home`` names a tetrahedron of each query's own.
     """
     n = X.shape[0]
     m = pts.shape[0]
@@ -364,9 +367,13 @@ def sibson_rows(
         acc = np.zeros(m)
         stack = np.empty(nt, np.int64)
         nbr = np.empty(m, np.int64)
-        prev = 0
+        prev = home[lo] if lo < hi else 0
+        prev_home = home[lo] if lo < hi else 0
         for qi in range(lo, hi):
             t0 = start[qi]
+            if home[qi] != prev_home:
+                prev = home[qi]
+                prev_home = home[qi]
             if t0 == WALK:
                 t0 = _locate(
                     X[qi, 0], X[qi, 1], X[qi, 2], prev, pts, verts, neigh, fsgn, flat, maxsteps
@@ -416,10 +423,13 @@ def sibson_rows(
                 at += cnt[qi]
 
 
-@nb.njit(cache=True, parallel=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def compact_rows(rows, pos, cnt, buf_idx, buf_val, indptr, indices, data):
-    """Copy row ``rows[k]`` from ``buf[pos[k] : pos[k] + cnt[k]]`` to its CSR slot."""
-    for k in nb.prange(rows.shape[0]):
+    """Copy row ``rows[k]`` from ``buf[pos[k] : pos[k] + cnt[k]]`` to its CSR slot.
+
+    Serial: a copy bound by memory, whose cost is then proportional to the entries it
+    moves; a parallel loop paid the wake-up of its thread pool on every call."""
+    for k in range(rows.shape[0]):
         dst = indptr[rows[k]]
         src = pos[k]
         for i in range(cnt[k]):

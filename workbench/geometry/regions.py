@@ -40,7 +40,9 @@ __all__ = [
     "geodesic_distance",
     "influence_region",
     "length_adjacency",
+    "local_edge_length",
     "mean_edge_length",
+    "mesh_edges",
     "natural_neighbour_region",
     "vertex_adjacency",
     "vertex_edge_length",
@@ -61,14 +63,47 @@ def _faces(F: np.ndarray, n: int) -> np.ndarray:
 
 
 def _edges(F: np.ndarray) -> np.ndarray:
-    """(e, 2) unique undirected edges ``i < j`` (self-edges of degenerate faces dropped)."""
+    """(e, 2) unique undirected edges ``i < j`` (self-edges of degenerate faces dropped),
+    in lexicographic order."""
     e = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
     e.sort(axis=1)
     e = e[e[:, 0] != e[:, 1]]
-    return np.unique(e, axis=0) if len(e) else np.zeros((0, 2), dtype=np.int64)
+    if not len(e):
+        return np.zeros((0, 2), dtype=np.int64)
+    # One int64 key per edge: a 1-D unique is several times faster than unique(axis=0),
+    # and its order is the same lexicographic one.
+    n = int(e.max()) + 1
+    key = np.unique(e[:, 0] * n + e[:, 1])
+    return np.stack([key // n, key % n], axis=1)
 
 
-def vertex_adjacency(F: np.ndarray, n: int) -> sp.csr_matrix:
+def mesh_edges(F: np.ndarray, n: int) -> np.ndarray:
+    """The unique undirected edges of a triangle mesh.
+
+    Parameters
+    ----------
+    F
+        (m, 3) int triangles.
+    n
+        Number of vertices.
+
+    Returns
+    -------
+    numpy.ndarray
+        (e, 2) int64 vertex pairs ``i < j`` in lexicographic order, for the ``edges=``
+        argument of :func:`vertex_adjacency`, :func:`length_adjacency` and
+        :func:`vertex_edge_length` (one pass over the faces for all three).
+
+    Raises
+    ------
+    ModelError
+        Malformed faces or an index outside ``0..n-1``.
+    """
+    return _edges(_faces(F, n))
+
+
+def vertex_adjacency(F: np.ndarray, n: int, *, edges: np.ndarray | None = None
+                     ) -> sp.csr_matrix:
     """Vertex adjacency matrix of a triangle mesh.
 
     Parameters
@@ -77,6 +112,8 @@ def vertex_adjacency(F: np.ndarray, n: int) -> sp.csr_matrix:
         (m, 3) int triangle indices.
     n
         Number of vertices (isolated vertices get empty rows).
+    edges
+        The mesh's :func:`mesh_edges`, when already at hand (``F`` is then not read).
 
     Returns
     -------
@@ -89,8 +126,7 @@ def vertex_adjacency(F: np.ndarray, n: int) -> sp.csr_matrix:
     ModelError
         Malformed faces or an index outside ``0..n-1``.
     """
-    F = _faces(F, n)
-    e = _edges(F)
+    e = mesh_edges(F, n) if edges is None else edges
     rows = np.concatenate([e[:, 0], e[:, 1]])
     cols = np.concatenate([e[:, 1], e[:, 0]])
     A = sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n))
@@ -189,8 +225,11 @@ def edge_depth_to_nearest(
                     min_only=True)
 
 
-def length_adjacency(V: np.ndarray, F: np.ndarray) -> sp.csr_matrix:
+def length_adjacency(V: np.ndarray, F: np.ndarray, *, edges: np.ndarray | None = None
+                     ) -> sp.csr_matrix:
     """Vertex adjacency weighted by edge length (model units).
+
+    ``edges``: the mesh's :func:`mesh_edges`, when already at hand.
 
     Returns
     -------
@@ -198,7 +237,7 @@ def length_adjacency(V: np.ndarray, F: np.ndarray) -> sp.csr_matrix:
         (n, n) float64, symmetric, the length of each edge, no diagonal.
     """
     V = np.asarray(V, dtype=np.float64)
-    e = _edges(_faces(F, len(V)))
+    e = mesh_edges(F, len(V)) if edges is None else edges
     length = np.linalg.norm(V[e[:, 0]] - V[e[:, 1]], axis=1)
     # Coincident vertices joined by an edge would be a zero weight, which csgraph
     # reads as "no edge": keep them joined at a negligible length.
@@ -333,8 +372,11 @@ def influence_region(
     )
 
 
-def vertex_edge_length(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+def vertex_edge_length(V: np.ndarray, F: np.ndarray, *, edges: np.ndarray | None = None
+                       ) -> np.ndarray:
     """Mean length of the edges incident to each vertex, model units.
+
+    ``edges``: the mesh's :func:`mesh_edges`, when already at hand.
 
     Returns
     -------
@@ -342,7 +384,7 @@ def vertex_edge_length(V: np.ndarray, F: np.ndarray) -> np.ndarray:
         (n,) float64; 0 for isolated vertices.
     """
     V = np.asarray(V, dtype=np.float64)
-    e = _edges(_faces(F, len(V)))
+    e = mesh_edges(F, len(V)) if edges is None else edges
     length = np.linalg.norm(V[e[:, 0]] - V[e[:, 1]], axis=1)
     total = np.bincount(e.ravel(), np.repeat(length, 2), minlength=len(V))
     count = np.bincount(e.ravel(), minlength=len(V))

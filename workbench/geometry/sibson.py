@@ -29,6 +29,7 @@ dimensionless.
 
 from __future__ import annotations
 
+import os
 import weakref
 from dataclasses import dataclass
 
@@ -109,6 +110,11 @@ def triangulate(sites: np.ndarray) -> Delaunay:
             f"sites: sites {i} and {j} coincide (distance "
             f"{np.linalg.norm(p[i] - p[j]):.3g}); {len(pairs)} such pairs"
         )
+    return _qhull(p)
+
+
+def _qhull(p: np.ndarray) -> Delaunay:
+    """Qhull's triangulation of distinct points, refused when Qhull merges or fails."""
     try:
         tri = Delaunay(p)
     except QhullError as exc:
@@ -160,14 +166,27 @@ def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.einsum("...k,...k->...", a, b)
 
 
+def _frame(p: np.ndarray) -> tuple[np.ndarray, float]:
+    """Centre and scale of the normalised frame: ``(p - centre) * scale`` has a unit
+    bounding-box diagonal."""
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    return 0.5 * (lo + hi), 1.0 / float(np.linalg.norm(hi - lo))
+
+
 def _build_tables(tri: Delaunay) -> _Tables:
     p = np.asarray(tri.points, dtype=np.float64)
-    lo, hi = p.min(axis=0), p.max(axis=0)
-    centre = 0.5 * (lo + hi)
-    scale = 1.0 / float(np.linalg.norm(hi - lo))
+    centre, scale = _frame(p)
     pts = np.ascontiguousarray((p - centre) * scale)
     verts = np.ascontiguousarray(tri.simplices, dtype=np.int64)
     neigh = np.ascontiguousarray(tri.neighbors, dtype=np.int64)
+    return _tables_of(pts, verts, neigh, pts.mean(axis=0), centre, scale)
+
+
+def _tables_of(pts: np.ndarray, verts: np.ndarray, neigh: np.ndarray, inside: np.ndarray,
+               centre: np.ndarray, scale: float) -> _Tables:
+    """The kernel's tables of tetrahedra ``verts`` (with neighbours ``neigh``) on the
+    normalised points ``pts``; ``inside`` is a point strictly inside the hull, (3,) or one
+    per tetrahedron (T, 3) when several triangulations are stacked."""
     V = pts[verts]  # (T, 4, 3)
     a, b, c = V[:, 1] - V[:, 0], V[:, 2] - V[:, 0], V[:, 3] - V[:, 0]
     bxc, cxa, axb = _cross(b, c), _cross(c, a), _cross(a, b)
@@ -188,7 +207,6 @@ def _build_tables(tri: Delaunay) -> _Tables:
     fa = np.empty((nt, 4, 3))
     fsgn = np.zeros((nt, 4))
     tau = np.zeros((nt, 4))
-    inside = pts.mean(axis=0)  # strictly inside the (convex) hull
     for j, others in enumerate(_k._FACE):
         P0, P1, P2 = V[:, others[0]], V[:, others[1]], V[:, others[2]]
         e1, e2, e3 = P1 - P0, P2 - P0, P2 - P1
@@ -206,25 +224,17 @@ def _build_tables(tri: Delaunay) -> _Tables:
         fa[:, j, 0] = (l1 * cot2 + l2 * cot1) / 8.0
         fa[:, j, 1] = (l1 * cot2 + l3 * cot0) / 8.0
         fa[:, j, 2] = (l2 * cot1 + l3 * cot0) / 8.0
-        # A query x replacing vertex j must lie on the side of vertex j; for a flat
-        # tetrahedron that side is read from its neighbour (x is on the far side of
-        # the neighbour's apex) or, on the hull, from a point inside the hull.
+        # A query x replacing vertex j must lie on the side of vertex j (flat
+        # tetrahedra: see _flat_sides).
         toward = np.sign(_dot(fn[:, j], V[:, j] - P0))
-        u = neigh[:, j]
-        apex = np.zeros((nt, 3))
-        has = u >= 0
-        back = np.argmax(neigh[u[has]] == np.flatnonzero(has)[:, None], axis=1)
-        apex[has] = pts[verts[u[has], back]]
-        side = np.where(
-            has, -np.sign(_dot(fn[:, j], apex - P0)), np.sign(_dot(fn[:, j], inside - P0))
-        )
-        side[has & flat[np.maximum(u, 0)]] = 0.0
-        fsgn[:, j] = -np.where(flat, side, toward)
+        fsgn[:, j] = -toward
         # Height of the tetrahedron's circumcentre above the face, towards vertex j.
         h = _dot(cc - fc[:, j], fn[:, j]) * toward
         h[flat] = 0.0
         for m, k in enumerate(others):
             tau[:, k] += fa[:, j, m] * h / 3.0
+    rows = np.flatnonzero(flat)
+    fsgn[rows] = _flat_sides(pts, verts, neigh, flat, fn, inside, rows)
     return _Tables(
         centre=centre,
         scale=scale,
@@ -240,6 +250,29 @@ def _build_tables(tri: Delaunay) -> _Tables:
         fn=fn,
         fa=fa,
     )
+
+
+def _flat_sides(pts: np.ndarray, verts: np.ndarray, neigh: np.ndarray, flat: np.ndarray,
+                fn: np.ndarray, inside: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """``fsgn`` of the flat tetrahedra ``rows``: the side of each face a query replacing
+    its vertex lies on, read from the neighbour (x is on the far side of the neighbour's
+    apex) or, on the hull, from a point inside the hull; 0 (unknown) between two flat ones.
+    """
+    out = np.zeros((len(rows), 4))
+    V = pts[verts[rows]]
+    ins = inside if np.ndim(inside) == 1 else inside[rows]
+    for j, others in enumerate(_k._FACE):
+        P0 = V[:, others[0]]
+        u = neigh[rows, j]
+        apex = np.zeros((len(rows), 3))
+        has = u >= 0
+        back = np.argmax(neigh[u[has]] == rows[has][:, None], axis=1)
+        apex[has] = pts[verts[u[has], back]]
+        f = fn[rows, j]
+        side = np.where(has, -np.sign(_dot(f, apex - P0)), np.sign(_dot(f, ins - P0)))
+        side[has & flat[np.maximum(u, 0)]] = 0.0
+        out[:, j] = -side
+    return out
 
 
 def _tables_for(sites: np.ndarray, tri: Delaunay | None) -> tuple[Delaunay, _Tables]:
@@ -258,18 +291,42 @@ def _tables_for(sites: np.ndarray, tri: Delaunay | None) -> tuple[Delaunay, _Tab
     return tri, tab
 
 
-def _run_kernel(tab: _Tables, X: np.ndarray, start: np.ndarray, cap: int, keep_zeros: bool):
+def kernel_threads() -> int:
+    """Threads for the compiled Sibson passes: never more than the cores left free.
+
+    ``NUMBA_NUM_THREADS`` in the environment is obeyed as it is (one per sweep worker, say);
+    otherwise at most the cores this process may run on, and one alone when the 1-minute
+    load average says the others are busy: numba's parallel loops slow down several-fold
+    when they share their cores (a rig build measured 1.3 s idle, 10-14 s oversubscribed).
+    """
+    import numba
+
+    cap = numba.config.NUMBA_NUM_THREADS
+    if "NUMBA_NUM_THREADS" in os.environ:
+        return cap
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    free = int((cores or 1) - os.getloadavg()[0] + 0.5)
+    return max(1, min(cap, cores or 1, free))
+
+
+def _run_kernel(tab: _Tables, X: np.ndarray, start: np.ndarray, cap: int, keep_zeros: bool,
+                chunk: int = _CHUNK, home: np.ndarray | None = None):
+    import numba
+
     n = len(X)
-    nchunks = -(-n // _CHUNK)  # ceil
-    buf_idx = np.empty(nchunks * _CHUNK * cap, np.int32)
-    buf_val = np.empty(nchunks * _CHUNK * cap, np.float64)
+    home = np.zeros(n, np.int64) if home is None else home
+    nchunks = -(-n // chunk)  # ceil
+    buf_idx = np.empty(nchunks * chunk * cap, np.int32)
+    buf_val = np.empty(nchunks * chunk * cap, np.float64)
     pos = np.zeros(n, np.int64)
     cnt = np.zeros(n, np.int64)
     status = np.zeros(n, np.int64)
     steps = 2 * len(tab.verts) + 16 if _WALK_STEPS is None else _WALK_STEPS
+    numba.set_num_threads(kernel_threads())
     _k.sibson_rows(
         X,
         start,
+        home,
         tab.pts,
         tab.verts,
         tab.neigh,
@@ -285,7 +342,7 @@ def _run_kernel(tab: _Tables, X: np.ndarray, start: np.ndarray, cap: int, keep_z
         FLAT_TOLERANCE,
         NEGATIVE_TOLERANCE,
         keep_zeros,
-        _CHUNK,
+        chunk,
         cap,
         steps,
         buf_idx,
@@ -308,21 +365,25 @@ def _raise_for(status: np.ndarray, codes: tuple[int, ...], queries: np.ndarray, 
         )
 
 
-def _rows(sites, queries, tri, keep_zeros: bool) -> sp.csr_matrix:
-    tri, tab = _tables_for(sites, tri)
-    Q = _as_points(queries, "queries")
-    m, n = len(tab.pts), len(Q)
-    if n == 0:
-        return sp.csr_matrix((0, m))
-    X = np.ascontiguousarray((Q - tab.centre) * tab.scale)
-    start = np.full(n, _k.WALK, np.int64)
-    buf_idx, buf_val, pos, cnt, status = _run_kernel(tab, X, start, _ROOM, keep_zeros)
+def _solve(tab: _Tables, Q: np.ndarray, X: np.ndarray, start: np.ndarray, locate,
+           keep_zeros: bool, n_cols: int, column: np.ndarray | None = None,
+           chunk: int = _CHUNK, home: np.ndarray | None = None) -> sp.csr_matrix:
+    """Run the kernel on normalised queries ``X`` and assemble the CSR rows.
+
+    ``Q`` (model units) names failing queries; ``locate(rows)`` gives Qhull's containing
+    tetrahedra for the second pass; ``column`` maps the tables' point index to the output
+    column (stacked triangulations), ``n_cols`` is the number of columns.
+    """
+    n = len(X)
+    buf_idx, buf_val, pos, cnt, status = _run_kernel(tab, X, start, _ROOM, keep_zeros, chunk,
+                                                     home)
     # Second pass, with room for every site and Qhull's point location, for the rows
     # that did not fit and the (rare) queries the walk gave up on.
     redo = np.flatnonzero((status == _k.OVERFLOW) | (status == _k.LOST))
     if len(redo):
-        start2 = tri.find_simplex(Q[redo]).astype(np.int64)
-        b_idx, b_val, p2, c2, s2 = _run_kernel(tab, X[redo], start2, m, keep_zeros)
+        start2 = np.asarray(locate(redo), dtype=np.int64)
+        b_idx, b_val, p2, c2, s2 = _run_kernel(tab, X[redo], start2, len(tab.pts), keep_zeros,
+                                               home=None if home is None else home[redo])
         status[redo], cnt[redo] = s2, c2
     n_out = int((status == _k.OUTSIDE).sum())
     n_on = int((status == _k.ON_HULL).sum())
@@ -348,9 +409,149 @@ def _rows(sites, queries, tri, keep_zeros: bool) -> sp.csr_matrix:
     _k.compact_rows(rows, pos[rows], cnt[rows], buf_idx, buf_val, indptr, indices, data)
     if len(redo):
         _k.compact_rows(redo, p2, c2, b_idx, b_val, indptr, indices, data)
-    mat = sp.csr_matrix((data, indices, indptr), shape=(n, m), copy=False)
+    if column is not None:
+        indices = column[indices].astype(np.int32)
+    mat = sp.csr_matrix((data, indices, indptr), shape=(n, n_cols), copy=False)
     mat.has_sorted_indices = True
     return mat
+
+
+def _rows(sites, queries, tri, keep_zeros: bool) -> sp.csr_matrix:
+    tri, tab = _tables_for(sites, tri)
+    Q = _as_points(queries, "queries")
+    m, n = len(tab.pts), len(Q)
+    if n == 0:
+        return sp.csr_matrix((0, m))
+    X = np.ascontiguousarray((Q - tab.centre) * tab.scale)
+    start = np.full(n, _k.WALK, np.int64)
+    return _solve(tab, Q, X, start, lambda r: tri.find_simplex(Q[r]), keep_zeros, m)
+
+
+def sibson_coordinates_without(
+    sites: np.ndarray, queries: np.ndarray, left_out: list[np.ndarray], subset: np.ndarray
+) -> sp.csr_matrix:
+    """Sibson coordinates of each query with some of the sites left out of the diagram.
+
+    The same as ``sibson_coordinates(sites[keep_q], queries[q])`` row by row, with
+    ``keep_q`` the sites not in ``left_out[subset[q]]`` and the columns numbered as in
+    ``sites``, but in one compiled pass: each distinct subset is triangulated once, the
+    triangulations are stacked into one set of tables (each in its own normalised frame,
+    as a separate call would have it) and every query walks in its own.
+
+    Parameters
+    ----------
+    sites
+        (M, 3) float64 site positions in model units (see :func:`triangulate`).
+    queries
+        (N, 3) float64 query positions, strictly inside the hull of every subset.
+    left_out
+        G int arrays: the site indices each subset leaves out (each leaving at least 4
+        sites, not all coplanar).
+    subset
+        (N,) int in ``0..G-1``: the subset of each query.
+
+    Returns
+    -------
+    scipy.sparse.csr_matrix
+        (N, M) float64, sorted indices, no stored zeros; column ``i`` is site ``i``
+        (zero where it was left out).
+
+    Raises
+    ------
+    WorkbenchError
+        As :func:`sibson_coordinates`, for any subset.
+    """
+    p = _as_points(sites, "sites")
+    Q = _as_points(queries, "queries")
+    subset = np.asarray(subset, dtype=np.int64)
+    m, n = len(p), len(Q)
+    if subset.shape != (n,) or (n and (subset.min() < 0 or subset.max() >= len(left_out))):
+        raise WorkbenchError(f"subset: expected ({n},) indices into the {len(left_out)} subsets")
+    if n == 0:
+        return sp.csr_matrix((0, m))
+    used = np.unique(subset)
+    keeps = {int(g): np.setdiff1d(np.arange(m), np.asarray(left_out[g], dtype=np.int64))
+             for g in used}
+    frames = {g: _frame(p[k]) for g, k in keeps.items()}
+    centre, scale = _frame(p)
+    # An enclosing cage that stays in every subset keeps one frame for all of them: then a
+    # tetrahedron common to several triangulations has the same tables in each, and they
+    # are computed once.
+    shared = all(np.array_equal(c, centre) and s == scale for c, s in frames.values())
+    verts, neigh, inside, column, frame = [], [], [], [], {}
+    n_pts = n_tet = 0
+    X = np.empty_like(Q)
+    home = np.empty(n, np.int64)
+    order = np.argsort(subset, kind="stable")
+    bounds = np.searchsorted(subset[order], used, side="left")
+    pts = [] if not shared else np.ascontiguousarray((p - centre) * scale)
+    for g, lo, hi in zip(used, bounds, [*bounds[1:], n], strict=True):
+        keep = keeps[int(g)]
+        tri = triangulate(p[keep]) if g == used[0] else _qhull(p[keep])  # subsets: no new ties
+        c, sc = frames[int(g)]
+        q = order[lo:hi]
+        X[q] = (Q[q] - c) * sc
+        home[q] = n_tet  # the walk starts in the query's own triangulation
+        frame[g] = (n_tet, tri)
+        simp = tri.simplices.astype(np.int64)
+        if shared:
+            verts.append(keep[simp])
+            inside.append(np.broadcast_to(pts[keep].mean(axis=0), (len(simp), 3)))
+        else:
+            local = np.ascontiguousarray((p[keep] - c) * sc)
+            pts.append(local)
+            verts.append(simp + n_pts)
+            inside.append(np.broadcast_to(local.mean(axis=0), (len(simp), 3)))
+            column.append(keep)
+        neigh.append(np.where(tri.neighbors >= 0, tri.neighbors + n_tet, -1).astype(np.int64))
+        n_pts += len(keep)
+        n_tet += len(simp)
+    verts, neigh, inside = (np.ascontiguousarray(np.concatenate(x)) for x in (verts, neigh, inside))
+    if shared:
+        tab = _shared_tables(pts, verts, neigh, inside)
+    else:
+        tab = _tables_of(np.ascontiguousarray(np.concatenate(pts)), verts, neigh, inside,
+                         np.zeros(3), 1.0)
+
+    def locate(rows: np.ndarray) -> np.ndarray:
+        out = np.empty(len(rows), np.int64)
+        for g in np.unique(subset[rows]):
+            sel = subset[rows] == g
+            off, tri = frame[int(g)]
+            s = tri.find_simplex(Q[rows[sel]])
+            out[sel] = np.where(s >= 0, s + off, s)
+        return out
+
+    # Few large work items: the per-item work arrays span all stacked tetrahedra.
+    chunk = max(_CHUNK, -(-n // (4 * kernel_threads())))
+    start = np.full(n, _k.WALK, np.int64)
+    return _solve(tab, Q[order], np.ascontiguousarray(X[order]), start, lambda r: locate(order[r]),
+                  False, m, np.concatenate(column) if column else None, chunk,
+                  home[order])[np.argsort(order)]
+
+
+def _shared_tables(pts: np.ndarray, verts: np.ndarray, neigh: np.ndarray,
+                   inside: np.ndarray) -> _Tables:
+    """Tables of stacked triangulations on the same points: each distinct tetrahedron's
+    geometry once, gathered to its copies; only the flat ones' sides depend on the copy's
+    neighbours."""
+    perm = np.argsort(verts, axis=1)  # one vertex order per tetrahedron, whichever copy
+    verts = np.ascontiguousarray(np.take_along_axis(verts, perm, axis=1))
+    neigh = np.ascontiguousarray(np.take_along_axis(neigh, perm, axis=1))
+    m = len(pts)
+    key = ((verts[:, 0] * m + verts[:, 1]) * m + verts[:, 2]) * m + verts[:, 3]
+    _, first, uid = np.unique(key, return_index=True, return_inverse=True)
+    uid = uid.ravel()
+    u = _tables_of(pts, verts[first], np.full((len(first), 4), -1, np.int64),
+                   pts.mean(axis=0), np.zeros(3), 1.0)
+    flat = u.flat[uid]
+    fsgn = u.fsgn[uid]
+    rows = np.flatnonzero(flat)
+    fn = u.fn[uid]
+    fsgn[rows] = _flat_sides(pts, verts, neigh, flat, fn, inside, rows)
+    return _Tables(centre=u.centre, scale=u.scale, pts=pts, verts=verts, neigh=neigh,
+                   cc=u.cc[uid], r2=u.r2[uid], flat=flat, fsgn=fsgn, tau=u.tau[uid],
+                   fc=u.fc[uid], fn=fn, fa=u.fa[uid])
 
 
 def sibson_coordinates(
