@@ -157,6 +157,7 @@ class _Rows:
     skip: np.ndarray  # (F,)
     pos: np.ndarray  # (F + 1,) logical bit where each frame starts
     models: object = None  # the P models after the last frame (a live decoder goes on)
+    levels: np.ndarray | None = None  # cumulative levels once checked
 
 
 class _Fault(Exception):
@@ -259,10 +260,10 @@ def _decode_plane(bits: np.ndarray, end: int) -> list[_Rows]:
         except _Fault as f:
             f.rows = out + f.rows
             raise
-        _, bad = _check_ranges(rows)
+        lev, bad = _check_ranges(rows)
+        rows.levels = lev
         if bad is not None:
-            c = int(np.flatnonzero((np.cumsum(rows.sym, axis=0)[bad] < rows.lay.i_lo)
-                                   | (np.cumsum(rows.sym, axis=0)[bad] > rows.lay.i_hi))[0])
+            c = int(np.flatnonzero((lev[bad] < rows.lay.i_lo) | (lev[bad] > rows.lay.i_hi))[0])
             raise _Fault(int(rows.pos[bad]),
                          f"{rows.lay.names[c]} within the range its intra frame announced",
                          "a value outside it", out + [_truncate(rows, bad)])
@@ -279,7 +280,10 @@ def _reconstruct(rows: _Rows, first_number: int,
     """Frames of ``rows`` as arrays; ``base`` = the levels before them when ``rows`` starts
     with a P frame (live decoding), else row 0 is an intra frame."""
     lay = rows.lay
-    lev = np.cumsum(rows.sym, axis=0) + (0 if base is None else base)
+    if base is None and rows.levels is not None and len(rows.levels) == len(rows.sym):
+        lev = rows.levels
+    else:
+        lev = np.cumsum(rows.sym, axis=0) + (0 if base is None else base)
     val = lev * lay.step
     n = len(lev)
     h = rows.header

@@ -10,9 +10,10 @@ gives the same frames back (same numbers, masks, records; values within half a s
 With ``auto_mask`` the encoder codes the frames after the hold rule and drops what the
 decoder can rebuild: a FAP that stays within half a step of the value the decoder holds
 (mask type 1, e.g. a FAP that never moves), and a FAP equal in every frame to the one a
-mask-type-2 decoder copies into it (its left/right mirror or inner/outer lip counterpart,
-:func:`workbench.coding.tables.interpolation_source`). Decoded frames then animate like the
-input (their held values are within half a step) but carry other masks.
+mask-type-2 decoder copies into it, to within half its step in every frame (its left/right
+mirror or inner/outer lip counterpart, :func:`workbench.coding.tables.interpolation_source`;
+the copy is the counterpart's reconstruction, so the bound is exact). Decoded frames then
+animate like the input (their held values are within half a step) but carry other masks.
 """
 
 from __future__ import annotations
@@ -226,7 +227,7 @@ def auto_mask(x: np.ndarray, held: np.ndarray, step: np.ndarray, high: np.ndarra
     held
         (69,) the values the decoder holds before the segment (its reconstruction).
     step
-        (69,) quantisation step of each FAP, FAPU.
+        (69,) quantisation step of each FAP, FAPU (1 at fap_quant 0).
     high
         (69,) bool: FAPs 1 / 2 present (only those two entries are read).
     pinned
@@ -241,11 +242,13 @@ def auto_mask(x: np.ndarray, held: np.ndarray, step: np.ndarray, high: np.ndarra
     sent = ~hold_ok
     sent[:3] = False
     sent[1:3] = high[1:3]
-    qp = tables.quant_steps()
     interp = np.zeros(10, dtype=bool)
+    # What the decoder will hold for each FAP if it is sent (each column is quantised and
+    # predicted on its own): a copy of it is good enough for FAP k within half k's step.
+    _, rec = quantise_predict(np.ascontiguousarray(x), np.maximum(step, 1.0))
 
     def same(k: int, s: int) -> bool:
-        return qp[k] == qp[s] and bool(np.array_equal(x[:, k], x[:, s]))
+        return bool((np.abs(x[:, k] - rec[:, s]) <= step[k] / 2).all())
 
     for g, members in enumerate(tables.groups()):
         if g == 0:
