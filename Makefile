@@ -8,7 +8,7 @@ BIN     = $(VENV)/bin
 OUT    ?= out
 export VTK_DEFAULT_OPENGL_WINDOW ?= vtkEGLRenderWindow
 
-.PHONY: demo test lint venv baselines bench clean
+.PHONY: demo test lint venv baselines bench clean fuzz
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -31,6 +31,11 @@ lint: venv
 
 test: lint
 	$(BIN)/python -m pytest -q
+
+# The reader fuzz suite with many cases (make test runs 6 per seed file).
+FUZZ_CASES ?= 200
+fuzz: venv
+	FACEWB_FUZZ_CASES=$(FUZZ_CASES) $(BIN)/python -m pytest -q tests/fuzz
 
 # Regenerate screenshot baselines on purpose (look at every changed image).
 baselines: venv

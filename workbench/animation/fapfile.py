@@ -108,7 +108,8 @@ _NUM_RE = re.compile(NUMBER, re.ASCII)
 # number in one way only, so a bad token late in a long line costs linear time
 # (the former ``\d+\.?\d*`` backtracked exponentially in the count of values).
 _NUM_LINE_RE = re.compile(rf"{NUMBER}(?:\s+{NUMBER})*", re.ASCII)
-_UINT_RE = re.compile(r"\d+", re.ASCII)
+# at most 18 digits: int() refuses texts over 4300 digits, and no count or frame number is longer
+_UINT_RE = re.compile(r"\d{1,18}", re.ASCII)
 _MASK_TOKENS = frozenset(("0", "1"))
 # Greta Java writes one mask token more than there are FAPs.
 _GRETA_MASK_LEN = N_FAPS + 1

@@ -71,11 +71,13 @@ __all__ = ["read_greta", "read_greta_points", "find_greta_points"]
 # bad line costs linear time, not a backtracking search over digit splits.
 _NUM = NUMBER
 _SEP = r"(?:\s*,\s*|\s+)"
-_HEADER = re.compile(r"mesh\s+tri\s+(\d+)\s+co\s+(\d+)(?:\s+vn\s+(\d+))?\b")
+# integers of at most 18 digits: int() refuses texts over 4300 digits
+_HEADER = re.compile(r"mesh\s+tri\s+(\d{1,18})\s+co\s+(\d{1,18})(?:\s+vn\s+(\d{1,18}))?\b")
 _TOK = r"\s*([^,()\s]+)\s*"
-_COORD = re.compile(rf"coord\s+(\d+)\s*\({_TOK},{_TOK},{_TOK}\)\s*$")
-_TRI = re.compile(r"tri\s+(\d+)\s+.*?\bco\s+(-?\d+)\s+(-?\d+)\s+(-?\d+)\b")
-_FDP_LINE = re.compile(rf"({_NUM}){_SEP}({_NUM}){_SEP}({_NUM})\s*#\s*(-?\d+)\s*$")
+_COORD = re.compile(rf"coord\s+(\d{{1,18}})\s*\({_TOK},{_TOK},{_TOK}\)\s*$")
+_TRI = re.compile(
+    r"tri\s+(\d{1,18})\s+.*?\bco\s+(-?\d{1,18})\s+(-?\d{1,18})\s+(-?\d{1,18})\b")
+_FDP_LINE = re.compile(rf"({_NUM}){_SEP}({_NUM}){_SEP}({_NUM})\s*#\s*(-?\d{{1,18}})\s*$")
 _PART = "head"
 # a stated position within this fraction of the model size counts as on the vertex
 _SAME = 1e-6
@@ -234,7 +236,7 @@ def _greta_points(path: Path, model: FaceModel) -> tuple[dict[str, FeaturePoint]
     i += 1
     while i < len(lines) and lines[i].strip() != "END":
         s = lines[i].strip()
-        m = re.fullmatch(r"GROUP\s+(\d+)\s+(\d+)", s)
+        m = re.fullmatch(r"GROUP\s+(\d{1,18})\s+(\d{1,18})", s)
         if not m:
             raise ParseError(path, i + 1, "'GROUP g n' or 'END'", s or "an empty line")
         g, n = int(m.group(1)), int(m.group(2))
@@ -276,7 +278,7 @@ def _greta_points(path: Path, model: FaceModel) -> tuple[dict[str, FeaturePoint]
         i += 1
         if not s:
             continue
-        m = re.fullmatch(r"#\s*GROUP\s+(\d+)", s)
+        m = re.fullmatch(r"#\s*GROUP\s+(\d{1,18})", s)
         if m:
             close(ln)
             group, count = int(m.group(1)), 0

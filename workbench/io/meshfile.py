@@ -117,7 +117,8 @@ __all__ = ["read_mesh", "read_obj", "write_obj"]
 _META_FORMAT = "1"
 _DEFAULT_NAME = "mesh"
 _IGNORED = frozenset({"vt", "vn", "vp", "usemtl", "mtllib", "s"})
-_INT = re.compile(r"[+-]?\d+")
+# at most 19 digits (an int64): int() refuses texts over 4300 digits with a ValueError
+_INT = re.compile(r"[+-]?\d{1,19}")
 # unknown statement kinds named one by one in the notes; the rest are counted
 _LISTED = 10
 # NUMBER matches each number one way only: linear time on a bad line (see io/text.py).
@@ -218,7 +219,7 @@ def _face(path: Path, line: int, toks: list[str], obj: _Obj) -> None:
     counts = (len(obj.vertices), obj.n_vt, obj.n_vn)
     corners: list[int] = []
     for tok in toks:
-        if tok.isdigit():  # fast path: a plain positive vertex index
+        if tok.isascii() and tok.isdigit() and len(tok) < 19:  # fast path: a plain index
             i = int(tok)
             if i == 0:
                 raise ParseError(path, line, "a non-zero index (OBJ counts from 1)", tok)
@@ -585,7 +586,8 @@ def _ply_header(path: Path, data: bytes) -> tuple[str, list[_PlyElement], int, i
         elif kw == "element":
             if fmt is None:
                 raise ParseError(path, line, "the 'format' line before the elements", text)
-            if len(words) != 3 or not (words[2].isascii() and words[2].isdigit()):
+            if len(words) != 3 or not (words[2].isascii() and words[2].isdigit()
+                                       and len(words[2]) < 19):
                 raise ParseError(path, line, "'element NAME COUNT' with a count of 0 or more",
                                  text)
             if any(e.name == words[1] for e in elements):
@@ -708,7 +710,7 @@ def _ply_ascii_element(path: Path, e: _PlyElement, chunk: list[tuple[int, str]])
                     scal_tok[p.name].append(t[i])
                     i += 1
                     continue
-                if not (t[i].isascii() and t[i].isdigit()):
+                if not (t[i].isascii() and t[i].isdigit() and len(t[i]) < 19):
                     raise ParseError(path, ln, f"the length of list {what[p.name]} (an "
                                      "integer, 0 or more)", t[i])
                 c = int(t[i])

@@ -232,6 +232,8 @@ class _Walker:
         except _DuplicateKey as e:
             raise ParseError(self.path, self.line(pos), "each key once in an object",
                              e.key) from None
+        except ValueError:  # int() refuses a number of more than 4300 digits
+            raise self.fail(pos, "valid JSON with numbers of at most 4300 digits") from None
         except RecursionError:
             raise self.fail(pos, "valid JSON nested less deeply") from None
 

@@ -142,7 +142,8 @@ _HEADER = "#VRML V2.0 utf8"
 _SKIP = re.compile(r"(?:[ \t\r\n,]+|#[^\n]*)*")
 # a string (possibly unterminated), a bracket or brace, or a run of other characters
 _TOKEN = re.compile(r'"(?:[^"\\]|\\.)*"?|[\[\]{}]|[^ \t\r\n,\[\]{}#"]+', re.S)
-_INT = re.compile(r"[+-]?(?:0[xX][0-9a-fA-F]+|\d+)")
+# bounded digits: int() refuses texts over 4300 digits with a ValueError
+_INT = re.compile(r"[+-]?(?:0[xX][0-9a-fA-F]{1,16}|\d{1,19})")
 _IDENT = re.compile(r"[^\x00-\x20\"'#,.\[\]\\{}+\-0-9\x7f][^\x00-\x20\"'#,.\[\]\\{}\x7f]*")
 _BLOCK_STOP = re.compile(r'[\]\[#"{}]')
 _BRACE_STOP = re.compile(r'[{}"#]')

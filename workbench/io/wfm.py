@@ -77,7 +77,7 @@ _SECTIONS = {
 }
 # a section heading this reader does not know: "# SOME NAME:" in capitals
 _HEADING = re.compile(r"[A-Z][A-Z0-9 _()/-]*:")
-_FAP = re.compile(r"FAP\s*(\d+)\b")
+_FAP = re.compile(r"FAP\s*(\d{1,18})\b")
 _FAPUS = frozenset({"MNS", "MW", "ENS", "ES", "IRISD", "AU"})
 _PART = "candide"
 
@@ -242,12 +242,12 @@ def _is_heading(body: str) -> bool:
 
 
 def _is_count(toks: list[str] | None) -> bool:
-    return toks is not None and len(toks) == 1 and re.fullmatch(r"\d+", toks[0]) is not None
+    return toks is not None and len(toks) == 1 and re.fullmatch(r"\d{1,18}", toks[0]) is not None
 
 
 def _count(lx: _Lines, what: str) -> int:
     toks, _ = lx.next_data(f"the number of {what}")
-    if len(toks) != 1 or not re.fullmatch(r"\d+", toks[0]):
+    if len(toks) != 1 or not re.fullmatch(r"\d{1,18}", toks[0]):
         raise lx.error(f"the number of {what}", " ".join(toks))
     return int(toks[0])
 
@@ -266,7 +266,7 @@ def _floats(lx: _Lines, toks: list[str], what: str, line: int | None = None) -> 
 
 
 def _int(lx: _Lines, tok: str, what: str, n: int) -> int:
-    if not re.fullmatch(r"\d+", tok):
+    if not re.fullmatch(r"\d{1,18}", tok):
         raise lx.error(f"a vertex index in {what}", tok)
     v = int(tok)
     if v >= n:
@@ -280,7 +280,7 @@ def _units(lx: _Lines, n_vertices: int, kind: str) -> tuple[CandideUnit, ...]:
     for k in range(total):
         comments: list[str] = []
         toks, line = lx.next_data(f"unit {k + 1} of {total} in the {kind}", comments)
-        if len(toks) != 1 or not re.fullmatch(r"\d+", toks[0]):
+        if len(toks) != 1 or not re.fullmatch(r"\d{1,18}", toks[0]):
             raise lx.error(f"the vertex count of {kind[:-1]} {k + 1}", " ".join(toks))
         name = comments[0] if comments else f"{kind[:-1]} {k}"
         count = int(toks[0])
@@ -307,7 +307,7 @@ def _parameters(lx: _Lines, kind: str) -> tuple[tuple[int, float], ...]:
         rows = lx.rows_to_section()
     out = []
     for row, ln in rows:
-        if len(row) != 2 or not re.fullmatch(r"\d+", row[0]):
+        if len(row) != 2 or not re.fullmatch(r"\d{1,18}", row[0]):
             raise lx.error(f"'unit value' in the {kind}", " ".join(row), ln)
         out.append((int(row[0]), _floats(lx, row[1:], kind, ln)[0]))
     return tuple(out)

@@ -242,7 +242,7 @@ class _Doc:
     def integer(self, el: ET.Element, name: str, what: str) -> int:
         raw = self.attr(el, name)
         s = raw.strip()
-        if not (s.isascii() and s.isdigit()):
+        if not (s.isascii() and s.isdigit() and len(s) < 19):  # int() refuses 4300+ digits
             raise self.error(el, f"{what} (a non-negative integer) in {name}= of <{el.tag}>", raw)
         return int(s)
 
@@ -264,7 +264,7 @@ def _read_point(doc: _Doc, el: ET.Element) -> FdpPoint:
         if child.tag == "indices":
             words = (child.text or "").split()
             for w in words:
-                if not (w.isascii() and w.isdigit()):
+                if not (w.isascii() and w.isdigit() and len(w) < 19):
                     raise doc.error(child, f"vertex indices in <indices> of feature point {name}",
                                     w)
             indices += [int(w) for w in words]
