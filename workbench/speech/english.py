@@ -11,18 +11,15 @@ import functools
 import warnings
 from dataclasses import dataclass
 
+from workbench.errors import ParseError
 from workbench.speech.tables import DATA, number, read_rows
 from workbench.speech.tts import Synthesis
-from workbench.speech.units import PAUSES, TimedUnit, split_span
+from workbench.speech.units import PAUSES, SpeechWarning, TimedUnit, split_span
 
 FILE = "english_visemes.csv"
 COLUMNS = ("phoneme", "viseme", "sequence", "en_us", "class", "ipa")
 #: Co-articulation classes a phoneme may have (coarticulation.csv).
 CLASSES = ("bilabial", "labiodental", "lingual", "glide", "glottal", "vowel", "pause")
-
-
-class SpeechWarning(UserWarning):
-    """Something was spoken that the tables do not know; what was assumed is said."""
 
 
 @dataclass(frozen=True)
@@ -55,9 +52,8 @@ class EnglishPhoneme:
 def _visemes(text: str, line: int, default: tuple[int, ...]) -> tuple[int, ...]:
     if not text:
         return default
-    out = tuple(int(number(FILE, line, v, "MPEG-4 visemes 0..14 separated by '|'", int))
-                for v in text.split("|"))
-    return out
+    return tuple(int(number(FILE, line, v, "MPEG-4 visemes 0..14 separated by '|'", int))
+                 for v in text.split("|"))
 
 
 @functools.cache
@@ -69,8 +65,6 @@ def english_table() -> dict[str, EnglishPhoneme]:
     ParseError
         The data file is malformed (names the line).
     """
-    from workbench.errors import ParseError
-
     table: dict[str, EnglishPhoneme] = {}
     for line, r in read_rows(FILE, COLUMNS):
         v = int(number(FILE, line, r["viseme"], "an MPEG-4 viseme 0..14", int))

@@ -33,10 +33,9 @@ import numpy as np
 
 from workbench import mpeg4
 from workbench.errors import ParseError, WorkbenchError
-from workbench.speech.english import SpeechWarning
 from workbench.speech.tables import DATA, number, read_rows
 from workbench.speech.tts import PhonemeEvent, Synthesis
-from workbench.speech.units import PAUSES, TimedUnit, split_span
+from workbench.speech.units import PAUSES, SpeechWarning, TimedUnit, split_span
 
 UNITS_FILE = "mandarin_units.csv"
 SYLLABLES_FILE = "mandarin_syllables.csv"

@@ -12,6 +12,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+
+class SpeechWarning(UserWarning):
+    """Something was spoken that the tables do not know; what was assumed is said."""
+
+
 #: espeak-ng pause mnemonics (phsource/phonemes): silence, viseme 0.
 PAUSES = frozenset({"_", "_:", "_::", "_!", "_|", "||", "_;_", "_^_"})
 
