@@ -99,7 +99,13 @@ def test_expression_on_top_keeps_the_lips_to_speech(face):
 def test_fap_and_wav_read_back_identically(tmp_path, face):
     model, _ = face
     utt = say(model, "Bob may pay Pam", fps=30)
-    seq = read_fap(utt.write_fap(tmp_path / "bob.fap"))
+    path = utt.write_fap(tmp_path / "bob.fap")
+    seq = read_fap(path)
+    # Xface-style layout: a header, then per frame a 68-token 0/1 mask line and a value line
+    lines = path.read_text().splitlines()
+    assert lines[0].split()[2:] == ["30", str(len(utt.frames))]
+    masks = lines[1::2]
+    assert all(len(m.split()) == 68 and set(m.split()) <= {"0", "1"} for m in masks)
     assert seq.header.fps == 30 and len(seq) == len(utt.frames)
     assert all(a == b for a, b in zip(seq.frames, utt.frames, strict=True))
     audio, rate = read_wav(utt.write_wav(tmp_path / "bob.wav"))
