@@ -30,6 +30,7 @@ from workbench.atomic import atomic_path
 from workbench.errors import WorkbenchError
 from workbench.model import FaceModel, Part
 from workbench.view.meshes import part_to_polydata
+from workbench.view.textures import part_texture, set_part_points, textured_polydata
 
 # VTK otherwise tries an X display first and logs "bad X server connection". Set here
 # only: every plotter comes from make_plotter, and VTK reads the variable when it makes
@@ -117,6 +118,7 @@ def add_model(
     vertices: dict[str, np.ndarray] | None = None,
     opacity: float = 1.0,
     skin_scalars: np.ndarray | None = None,
+    textures: bool = False,
     **scalar_kw,
 ) -> dict[str, pv.PolyData]:
     """Add every part of ``model`` to the current subplot; returns the meshes by part name.
@@ -127,10 +129,18 @@ def add_model(
         Optional deformed positions by part name (a pose).
     skin_scalars
         Optional per-vertex scalars drawn on the skin (keywords go to ``add_mesh``).
+    textures
+        Draw the parts' texture images (:mod:`workbench.view.textures`); a textured
+        part's mesh is then split at its seams, so move it with
+        :func:`workbench.view.textures.set_part_points`.
     """
     meshes = {}
     for part in model.parts.values():
-        mesh = part_to_polydata(part, None if vertices is None else vertices.get(part.name))
+        posed = None if vertices is None else vertices.get(part.name)
+        image = (part_texture(part) if textures and not (
+            part.role == "skin" and skin_scalars is not None) else None)
+        mesh = (textured_polydata(part, posed) if image is not None
+                else part_to_polydata(part, posed))
         kw = dict(smooth_shading=True, specular=0.15, specular_power=12.0, opacity=opacity)
         if part.role == "skin" and faces_outward(part):
             # Through the open mouth, eyes or neck one sees the skin's inside: draw it as a
@@ -144,6 +154,8 @@ def add_model(
         if part.role == "skin" and skin_scalars is not None:
             mesh.point_data["scalars"] = np.asarray(skin_scalars)
             pl.add_mesh(mesh, scalars="scalars", **kw, **scalar_kw)
+        elif image is not None:
+            pl.add_mesh(mesh, texture=image, color="white", **kw)
         elif "rgb" in mesh.point_data:
             pl.add_mesh(mesh, scalars="rgb", rgb=True, **kw)
         else:
@@ -302,11 +314,12 @@ def model_image(
     view: str = "front",
     labels: bool = False,
     vertices: dict[str, np.ndarray] | None = None,
+    textures: bool = True,
 ) -> np.ndarray:
     """Render a model (optionally posed) to an (h, w, 3) uint8 image; see :func:`render_model`."""
     pl = make_plotter(size)
     try:
-        add_model(pl, model, vertices=vertices)
+        add_model(pl, model, vertices=vertices, textures=textures)
         set_view(pl, model, view)
         if labels:
             add_feature_point_labels(pl, model)
@@ -322,6 +335,7 @@ def render_model(
     view: str = "front",
     labels: bool = False,
     vertices: dict[str, np.ndarray] | None = None,
+    textures: bool = True,
 ) -> Path:
     """Render a model (optionally posed) to a PNG file.
 
@@ -339,8 +353,10 @@ def render_model(
         Draw the feature points with their ids.
     vertices
         Optional deformed vertex positions by part name.
+    textures
+        Draw the parts' texture images (song's .tga files, an OBJ's .mtl map_Kd).
     """
-    return write_png(model_image(model, size, view, labels, vertices), path)
+    return write_png(model_image(model, size, view, labels, vertices, textures), path)
 
 
 # -- plugin layers -------------------------------------------------------------
@@ -533,7 +549,7 @@ def animate(
     model = rig.model
     pl = make_plotter(size)
     try:
-        meshes = add_model(pl, model)
+        meshes = add_model(pl, model, textures=True)
         set_view(pl, model, view)
         pl.render()
 
@@ -541,7 +557,7 @@ def animate(
             for frame in frames:
                 posed = rig.pose(frame)
                 for name, mesh in meshes.items():
-                    mesh.points = posed[name]
+                    set_part_points(mesh, posed[name])
                 pl.render()
                 yield snapshot(pl)
 
