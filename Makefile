@@ -25,6 +25,7 @@ demo: venv
 	$(BIN)/facewb render -o $(OUT)/default-face.png --view three-quarter
 	$(BIN)/facewb pose --expression joy:63 --viseme aa:aa:63 -o $(OUT)/joy.png
 	$(BIN)/facewb show --plugin influence-regions --param fp=5.3 --view three-quarter -o $(OUT)/influence.png
+	$(BIN)/facewb say "Bob may pay Pam." --size 320x240 -o $(OUT)/say.mp4 --report $(OUT)/say.json
 
 lint: venv
 	$(BIN)/ruff check .
