@@ -42,6 +42,7 @@ __all__ = [
     "eye_separation",
     "feature_sites",
     "moving_columns",
+    "moving_points",
     "resolve_params",
     "rig_from_weights",
     "skin_points",
@@ -215,6 +216,14 @@ def feature_sites(model: FaceModel, fp_ids: tuple[str, ...]) -> tuple[np.ndarray
     _, label = connected_components(G, directed=False)
     owners = [np.flatnonzero(label == g).tolist() for g in range(label.max() + 1)]
     return np.array([P[o[0]] for o in owners]), owners
+
+
+def moving_points(model: FaceModel, base: Rig) -> list[tuple[int, int, int]]:
+    """``(vertex, column, points on that vertex)`` of every skin feature point a FAP moves
+    (the columns a method fills; points on one vertex share it)."""
+    moves = moving_columns(base)
+    return [(v, c, len(cols)) for v, cols in skin_points(model, base).items() for c in cols
+            if moves[c]]
 
 
 def weight_matrix(n: int, K: int, columns: Mapping[int, tuple[np.ndarray, np.ndarray]]

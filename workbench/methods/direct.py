@@ -24,8 +24,7 @@ from workbench.io.wfm import CandideUnits, read_wfm_units
 from workbench.methods.base import (
     MethodNotApplicable,
     MethodParam,
-    moving_columns,
-    skin_points,
+    moving_points,
     weight_matrix,
 )
 from workbench.model import FaceModel
@@ -60,25 +59,21 @@ def direct_weights(model: FaceModel, base: Rig) -> sp.csr_matrix:
     units = model_units(model)
     kin = base.kinematics
     n, K = model.skin.n_vertices, len(kin.fp_ids)
-    moves = moving_columns(base)
     by_fp: dict[str, list] = {}
     for f in mpeg4.faps()[FIRST_LOW_LEVEL - 1:]:
         u = units.fap_unit(f.number)
         if u is not None and f.translation is not None and f.fp is not None:
             by_fp.setdefault(f.fp, []).append((np.asarray(f.translation, float), u))
     columns = {}
-    for v, cols in skin_points(model, base).items():
-        for c in cols:
-            if not moves[c]:
-                continue
-            fields = []
-            for t, u in by_fp.get(kin.fp_ids[c], []):
-                proj = u.dense(n) @ t
-                if abs(proj[v]) > DROP * max(float(np.abs(proj).max()), 1e-300):
-                    fields.append(proj / proj[v])
-            w = np.mean(fields, axis=0) if fields else np.eye(1, n, v).ravel()
-            keep = np.flatnonzero(np.abs(w) > DROP)
-            columns[c] = (keep, w[keep] / len(cols))
+    for v, c, share in moving_points(model, base):
+        fields = []
+        for t, u in by_fp.get(kin.fp_ids[c], []):
+            proj = u.dense(n) @ t
+            if abs(proj[v]) > DROP * max(float(np.abs(proj).max()), 1e-300):
+                fields.append(proj / proj[v])
+        w = np.mean(fields, axis=0) if fields else np.eye(1, n, v).ravel()
+        keep = np.flatnonzero(np.abs(w) > DROP)
+        columns[c] = (keep, w[keep] / share)
     return weight_matrix(n, K, columns)
 
 

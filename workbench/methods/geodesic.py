@@ -21,8 +21,7 @@ from workbench.geometry import regions
 from workbench.methods.base import (
     MethodParam,
     eye_separation,
-    moving_columns,
-    skin_points,
+    moving_points,
     weight_matrix,
 )
 from workbench.model import FaceModel
@@ -106,18 +105,14 @@ def geodesic_weights(model: FaceModel, base: Rig, radius: float = DEFAULT_RADIUS
     n, K = len(V), len(kin.fp_ids)
     r = radius * eye_separation(model, base)
     _, piece = connected_components(regions.vertex_adjacency(F, n), directed=False)
-    moves = moving_columns(base)
     distance = SurfaceDistance(V, F)
     columns = {}
-    for v, cols in skin_points(model, base).items():
-        if not any(moves[c] for c in cols):
-            continue
+    for v, c, share in moving_points(model, base):
         d = distance(v)
         d[piece != piece[v]] = np.inf  # the heat solve is meaningless off v's piece
         w = raised_cosine(d, r)
         keep = np.flatnonzero(w > 0)
-        for c in cols:
-            columns[c] = (keep, w[keep] / len(cols))
+        columns[c] = (keep, w[keep] / share)
     return weight_matrix(n, K, columns)
 
 

@@ -28,8 +28,7 @@ from workbench.geometry.sibson import sibson_coordinates
 from workbench.methods.base import (
     MethodParam,
     feature_sites,
-    moving_columns,
-    skin_points,
+    moving_points,
     weight_matrix,
 )
 from workbench.model import FaceModel
@@ -64,13 +63,12 @@ def paper_weights(model: FaceModel, base: Rig, depth: int = DEFAULT_DEPTH) -> sp
     sites, owners = feature_sites(model, kin.fp_ids)
     site_of = {c: s for s, cols in enumerate(owners) for c in cols}
     S = calibration_coordinates(V, sites)
-    moves = moving_columns(base)
-    cols = [(v, c) for v, cs in skin_points(model, base).items() for c in cs if moves[c]]
+    cols = moving_points(model, base)
     if not cols:
         return weight_matrix(n, K, {})
-    hops = regions.edge_depth(F, n, np.array([v for v, _ in cols]), max_depth=depth)
+    hops = regions.edge_depth(F, n, np.array([v for v, _, _ in cols]), max_depth=depth)
     columns = {}
-    for (_, c), h in zip(cols, hops, strict=True):
+    for (_, c, _), h in zip(cols, hops, strict=True):
         s = site_of[c]
         col = S[:, [s]]
         keep = h[col.indices] <= depth  # natural neighbours of s within the edge depth

@@ -28,8 +28,7 @@ from workbench.io.xface_fdp import FdpPoint, read_fdp_file
 from workbench.methods.base import (
     MethodParam,
     eye_separation,
-    moving_columns,
-    skin_points,
+    moving_points,
     weight_matrix,
 )
 from workbench.methods.geodesic import raised_cosine
@@ -93,23 +92,19 @@ def raised_cosine_weights(model: FaceModel, base: Rig, radius: float = DEFAULT_R
     given = fdp_regions(model) if fdp == "auto" else {}
     r = radius * eye_separation(model, base)
     tree = cKDTree(V)
-    moves = moving_columns(base)
     columns, from_file = {}, 0
-    for v, cols in skin_points(model, base).items():
-        for c in cols:
-            if not moves[c]:
-                continue
-            entry = given.get(kin.fp_ids[c])
-            if entry is not None:
-                region = np.unique(np.r_[np.asarray(entry.indices, dtype=np.int64), v])
-                kind = entry.influences[0].type if entry.influences else "RaisedCosInfluenceSph"
-                w = falloff(V, V[v], region, INFLUENCE_AXES.get(kind))
-                from_file += 1
-            else:
-                region = np.asarray(tree.query_ball_point(V[v], r), dtype=np.int64)
-                w = raised_cosine(np.linalg.norm(V[region] - V[v], axis=1), r)
-            keep = w > 0
-            columns[c] = (region[keep], w[keep] / len(cols))
+    for v, c, share in moving_points(model, base):
+        entry = given.get(kin.fp_ids[c])
+        if entry is not None:
+            region = np.unique(np.r_[np.asarray(entry.indices, dtype=np.int64), v])
+            kind = entry.influences[0].type if entry.influences else "RaisedCosInfluenceSph"
+            w = falloff(V, V[v], region, INFLUENCE_AXES.get(kind))
+            from_file += 1
+        else:
+            region = np.asarray(tree.query_ball_point(V[v], r), dtype=np.int64)
+            w = raised_cosine(np.linalg.norm(V[region] - V[v], axis=1), r)
+        keep = w > 0
+        columns[c] = (region[keep], w[keep] / share)
     return weight_matrix(n, K, columns), from_file
 
 
