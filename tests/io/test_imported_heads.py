@@ -126,3 +126,26 @@ def _fdp(m) -> str:
     from pathlib import Path
 
     return str(Path(m.provenance.source).with_suffix(".fdp"))
+
+
+def test_obj_texture_from_vt_and_mtl_map_kd(tmp_path):
+    """Oracle: a hand-written OBJ quad with a material library and an image."""
+    from PIL import Image
+
+    from workbench.io.meshfile import read_obj
+
+    Image.new("RGB", (4, 4), (200, 30, 30)).save(tmp_path / "skin.png")
+    (tmp_path / "m.mtl").write_text("newmtl skinmat\nKd 1 1 1\nmap_Kd -s 1 1 1 skin.png\n")
+    (tmp_path / "m.obj").write_text(
+        "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n"
+        "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nusemtl skinmat\nf 1/1 2/2 3/3 4/4\n")
+    p = read_obj(tmp_path / "m.obj").skin
+    assert p.texture == str((tmp_path / "skin.png").resolve())
+    np.testing.assert_array_equal(p.faces, [[0, 1, 2], [0, 2, 3]])
+    np.testing.assert_array_equal(p.texcoords, [[[0, 0], [1, 0], [1, 1]],
+                                                [[0, 0], [1, 1], [0, 1]]])
+    (tmp_path / "m.mtl").write_text("newmtl skinmat\nmap_Kd gone.tga\n")
+    with pytest.warns(UserWarning, match=r"m\.mtl:2: material 'skinmat' names the texture "
+                                         r"image 'gone\.tga', which does not exist"):
+        p = read_obj(tmp_path / "m.obj").skin
+    assert p.texture is None and p.texcoords is not None

@@ -16,14 +16,19 @@ Vertex ``i`` of a single-part model is the ``(i+1)``-th ``v`` line, always.
   last ``v`` read so far). Polygons with more than three corners are split as
   a fan from their first corner (exact for the convex quads and polygons face
   meshes use; a note counts them). ``vt``/``vn`` references are checked
-  against the number of ``vt``/``vn`` lines, not kept.
+  against the number of ``vt``/``vn`` lines; ``vt`` ones are kept.
 - ``o`` / ``g`` name the current group (the last ``g`` name after an ``o``,
   else the ``o`` name, else ``mesh``). Groups become separate parts only when
   no vertex is used by faces of two groups; a vertex that no face uses goes to
   the group that was current when it was declared. Otherwise the whole file is
   one part (named ``mesh``) in raw numbering, and a note names the groups
   that share vertices. Within a part, vertices keep their file order.
-- ``usemtl``, ``mtllib``, ``s``, ``vt``, ``vn``, ``vp`` are read and dropped;
+- Textures: a part whose every face corner has a ``vt`` gets them as
+  ``Part.texcoords`` (one per triangle corner), and the ``map_Kd`` image of the
+  ``usemtl`` material most of its faces use, from the ``mtllib`` files (resolved
+  next to the OBJ), as ``Part.texture``. A missing library or image is a
+  :class:`UserWarning` naming it, and the part is read untextured.
+- ``s``, ``vn``, ``vp`` are read and dropped;
   ``l``/``p`` elements and other statements are dropped and counted in a note.
   A trailing ``\\`` continues a line.
 - Part roles: a part named like a role of :data:`~workbench.model.PART_ROLES`
@@ -88,6 +93,7 @@ import io
 import math
 import re
 import struct
+import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from os import PathLike
@@ -116,7 +122,7 @@ __all__ = ["read_mesh", "read_obj", "write_obj"]
 #: Comment tag of the workbench metadata lines in OBJ files.
 _META_FORMAT = "1"
 _DEFAULT_NAME = "mesh"
-_IGNORED = frozenset({"vt", "vn", "vp", "usemtl", "mtllib", "s"})
+_IGNORED = frozenset({"vn", "vp", "s"})
 # at most 19 digits (an int64): int() refuses texts over 4300 digits with a ValueError
 _INT = re.compile(r"[+-]?\d{1,19}")
 # unknown statement kinds named one by one in the notes; the rest are counted
@@ -178,6 +184,13 @@ class _Obj:
     meta_model: dict[str, str] = field(default_factory=dict)
     meta_model_line: int | None = None
     meta_parts: list[tuple[dict[str, str], int]] = field(default_factory=list)
+    # texture: vt lines, per-triangle vt indices (-1: none) and material, mtllib names
+    uvs: list[tuple[float, float]] = field(default_factory=list)
+    face_vt: list[tuple[int, int, int]] = field(default_factory=list)
+    face_mtl: list[int] = field(default_factory=list)
+    materials: list[str] = field(default_factory=lambda: [""])
+    mtl_current: int = 0
+    mtllibs: list[tuple[str, int]] = field(default_factory=list)
 
 
 def _meta(path: Path, line: int, body: str, obj: _Obj, seen_header: bool) -> bool:
@@ -218,6 +231,7 @@ def _face(path: Path, line: int, toks: list[str], obj: _Obj) -> None:
                          " ".join(toks) or "end of line")
     counts = (len(obj.vertices), obj.n_vt, obj.n_vn)
     corners: list[int] = []
+    tcs: list[int] = []
     for tok in toks:
         if tok.isascii() and tok.isdigit() and len(tok) < 19:  # fast path: a plain index
             i = int(tok)
@@ -226,6 +240,7 @@ def _face(path: Path, line: int, toks: list[str], obj: _Obj) -> None:
             if i > counts[0]:  # a forward reference, checked once all lines are read
                 obj.refs.append((i, 0, tok, line))
             corners.append(i - 1)
+            tcs.append(-1)
             continue
         parts = tok.split("/")
         if len(parts) > 3 or not parts[0]:
@@ -247,12 +262,18 @@ def _face(path: Path, line: int, toks: list[str], obj: _Obj) -> None:
                 obj.refs.append((i, k, tok, line))
             if k == 0:
                 corners.append(i - 1)
+            elif k == 1:
+                tcs.append(i - 1)
+        if len(tcs) < len(corners):
+            tcs.append(-1)
     if len(corners) > 3:
         obj.polygons += 1
     c0, g = corners[0], obj.current
     for j in range(1, len(corners) - 1):
         obj.faces.append((c0, corners[j], corners[j + 1]))
         obj.face_group.append(g)
+        obj.face_vt.append((tcs[0], tcs[j], tcs[j + 1]))
+        obj.face_mtl.append(obj.mtl_current)
 
 
 def _parse_obj(path: Path) -> _Obj:
@@ -302,6 +323,17 @@ def _parse_obj(path: Path) -> _Obj:
             set_group()
         elif kw == "vt":
             obj.n_vt += 1
+            uv = [_float(path, line, t, "a texture coordinate") for t in args[:2]]
+            if not uv:
+                raise ParseError(path, line, "1 to 3 numbers after 'vt'", s)
+            obj.uvs.append((uv[0], uv[1] if len(uv) > 1 else 0.0))
+        elif kw == "usemtl":
+            name = s[6:].strip()
+            if name not in obj.materials:
+                obj.materials.append(name)
+            obj.mtl_current = obj.materials.index(name)
+        elif kw == "mtllib":
+            obj.mtllibs.extend((name, line) for name in args)
         elif kw == "vn":
             obj.n_vn += 1
         elif kw in _IGNORED:
@@ -373,6 +405,63 @@ def _meta_float3(path: Path, line: int, text: str, what: str) -> np.ndarray:
     return v
 
 
+def _mtl_images(path: Path, obj: _Obj, notes: list[str]) -> dict[str, str | None]:
+    """Material name -> its ``map_Kd`` image path (resolved), from the ``mtllib`` files.
+
+    A library or image that does not exist is a :class:`UserWarning` naming it (and the
+    OBJ line); such a material maps to ``None``.
+    """
+    images: dict[str, str | None] = {}
+    for lib, line in obj.mtllibs:
+        mtl = path.parent / lib
+        if not mtl.is_file():
+            msg = f"{path}:{line}: material library {lib!r} does not exist (looked for {mtl})"
+            warnings.warn(msg, UserWarning, stacklevel=4)
+            notes.append(msg)
+            continue
+        current = None
+        for k, raw in enumerate(read_text(mtl, latin1_fallback=True).split("\n"), start=1):
+            words = raw.split()
+            if not words:
+                continue
+            if words[0] == "newmtl":
+                current = raw.strip()[6:].strip()
+                images.setdefault(current, None)
+            elif words[0].lower() == "map_kd" and current is not None and len(words) > 1:
+                image = mtl.parent / words[-1]  # options (-s, -o ...) come before the file
+                if image.is_file():
+                    images[current] = str(image.resolve())
+                else:
+                    msg = (f"{mtl}:{k}: material {current!r} names the texture image "
+                           f"{words[-1]!r}, which does not exist (looked for {image}); "
+                           "drawn untextured")
+                    warnings.warn(msg, UserWarning, stacklevel=4)
+                    notes.append(msg)
+    return images
+
+
+def _part_texture(obj: _Obj, faces: np.ndarray, images: dict[str, str | None], name: str,
+                  notes: list[str]) -> tuple[np.ndarray | None, str | None]:
+    """Per-corner texture coordinates of a part's faces and its image (the ``map_Kd`` of
+    the material most of its faces use); ``(None, None)`` unless every corner has a vt."""
+    if not obj.uvs or len(faces) == 0:
+        return None, None
+    FV = np.asarray(obj.face_vt, np.int64)[faces]
+    if (FV < 0).any():
+        if (FV >= 0).any():
+            notes.append(f"{name}: only some face corners have texture coordinates; "
+                         "texture ignored")
+        return None, None
+    texcoords = np.asarray(obj.uvs, np.float64)[FV]
+    mats = np.asarray(obj.face_mtl, np.int64)[faces]
+    used = np.bincount(mats, minlength=len(obj.materials))
+    main = obj.materials[int(np.argmax(used))]
+    if (used > 0).sum() > 1:
+        notes.append(f"{name}: faces use {(used > 0).sum()} materials; the image of "
+                     f"{main!r} (most faces) is drawn on all")
+    return texcoords, images.get(main)
+
+
 def _build_obj(path: Path, obj: _Obj) -> FaceModel:
     notes: list[str] = []
     V = np.array(obj.vertices, dtype=np.float64)
@@ -401,7 +490,9 @@ def _build_obj(path: Path, obj: _Obj) -> FaceModel:
         named = {names_of[g] for g in groups}
         name = named.pop() if len(named) == 1 and not shared else _DEFAULT_NAME
         specs.append((name, np.arange(len(V)), F))
+        face_sets = [np.arange(len(F))]
     else:
+        face_sets = []
         for g in groups:
             ids = np.flatnonzero(owner == g)
             faces = F[fg == g]
@@ -410,6 +501,7 @@ def _build_obj(path: Path, obj: _Obj) -> FaceModel:
                              "face were dropped")
                 continue
             specs.append((names_of[g], ids, faces))
+            face_sets.append(np.flatnonzero(fg == g))
         notes.append(f"{len(specs)} parts from the file's o/g groups (no shared vertices); "
                      "vertices numbered in file order within each part")
     n_unused = int(np.count_nonzero(unref))
@@ -442,7 +534,9 @@ def _build_obj(path: Path, obj: _Obj) -> FaceModel:
         raise ParseError(path, None, "at most one part with role skin in the metadata",
                          ", ".join(n for n, r in zip(names, roles, strict=True) if r == "skin"))
     parts: list[Part] = []
-    for (name, ids, faces), role, Vp in zip(specs, roles, verts, strict=True):
+    images = _mtl_images(path, obj, notes)
+    for k, ((name, ids, faces), role, Vp) in enumerate(zip(specs, roles, verts, strict=True)):
+        texcoords, texture = _part_texture(obj, face_sets[k], images, name, notes)
         local = np.full(len(V), -1, dtype=np.int64)
         local[ids] = np.arange(len(ids))
         Fp = local[faces]
@@ -456,7 +550,7 @@ def _build_obj(path: Path, obj: _Obj) -> FaceModel:
                 color = tuple(_meta_float3(path, line, f["color"], "color"))
         try:
             parts.append(Part(name, Vp, Fp, role=role, pivot=pivot, color=color,
-                              vertex_colors=colors))
+                              vertex_colors=colors, texcoords=texcoords, texture=texture))
         except ModelError as e:
             raise ParseError(path, None, "a consistent part", str(e)) from None
     units = obj.meta_model.get("units", "unknown")
