@@ -190,6 +190,36 @@ def render(
     out.print(f"wrote {output}")
 
 
+class PhotoView(str, Enum):
+    front = "front"
+    side = "side"
+
+
+@app.command("photo-template")
+def photo_template(
+    model: ModelArg = None,
+    view: Annotated[PhotoView, typer.Option("--view", help="Photo view: front or side.")] = (
+        PhotoView.front),
+    output: Annotated[Path, typer.Option("-o", "--output", help="Photo-points JSON to write.")
+                      ] = Path("front.json"),
+    points: PointsOpt = None,
+    size: SizeOpt = "800x800",
+) -> None:
+    """Write a photo-points template for calibrate --front/--side, with a labelled picture.
+
+    The picture (the output's name with .png) shows the model as the view's photo would,
+    each feature point marked and named; the JSON lists those points at their places in
+    it. Move them onto your photo and set "image" and "size" to it (docs/calibration.md).
+    """
+    from workbench.datasets import resolve_model
+    from workbench.view.photoshoot import write_photo_template
+
+    wh = size_of(size)
+    m = resolve_model(model, points)
+    for p in write_photo_template(m, view.value, output, wh):
+        out.print(f"wrote {p}", markup=False, highlight=False)
+
+
 class Method(str, Enum):
     sibson = "sibson"
     rbf_thin_plate = "rbf-thin-plate"
