@@ -85,9 +85,10 @@ class SibsonWeights:
         w = rig.weights(fp)
         n_sites = len(rig.sites)
         if field == "point":
-            key = f"rig weight of {fp}"
+            key = f"weight of {fp}"  # the array name scripts read; the bar says what it is
             mesh.point_data[key] = w
-            lm = LayerMesh(mesh, scalars=key, cmap=cmap, clim=(0.0, 1.0))
+            lm = LayerMesh(mesh, scalars=key, cmap=cmap, clim=(0.0, 1.0),
+                           scalar_bar_title=f"rig weight of {fp}")
             n = int(np.count_nonzero(w))
             return Layer(f"Rig weight of {fp}", [lm, *others], label,
                          notes=[f"{n} vertices move with {fp}; max weight {w.max():.3f}"])

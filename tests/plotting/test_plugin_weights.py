@@ -48,7 +48,7 @@ def field(layer, name):
 def test_weight_field_is_the_rigs_weight(plugin, sessions, fp):
     session = sessions["generic-a"]
     layer = run(plugin, session, fp=fp)
-    w = field(layer, f"rig weight of {fp}")
+    w = field(layer, f"weight of {fp}")
     rig = session.rig()
     assert np.array_equal(w, rig.weights(fp))
     model = session.model
@@ -56,6 +56,7 @@ def test_weight_field_is_the_rigs_weight(plugin, sessions, fp):
     assert w[v] == pytest.approx(1.0 / sum(  # shared vertices split the unit row
         1 for p in model.feature_points.values() if p.part == model.skin.name and p.vertex == v))
     assert w.min() >= 0 and w.max() <= 1 + 1e-12
+    assert layer.meshes[0].scalar_bar_title == f"rig weight of {fp}"
     assert np.allclose(layer.labels[0].points, model.position(fp)[None])
     assert f"{np.count_nonzero(w)} vertices move with {fp}" in layer.notes[0]
 
@@ -63,7 +64,7 @@ def test_weight_field_is_the_rigs_weight(plugin, sessions, fp):
 def test_weight_field_follows_the_selected_point(plugin, sessions):
     session = sessions["generic-a"].replace(selected_fp="3.1")
     layer = run(plugin, session)
-    assert np.array_equal(field(layer, "rig weight of 3.1"), session.rig().weights("3.1"))
+    assert np.array_equal(field(layer, "weight of 3.1"), session.rig().weights("3.1"))
 
 
 @pytest.mark.parametrize("fp", ["2.3", "5.1"])

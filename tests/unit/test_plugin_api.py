@@ -89,7 +89,7 @@ def test_a_cached_rig_belongs_to_its_model_not_to_a_reused_id():
 def test_workbench_layer_image_and_show(tmp_path):
     wb = Workbench(blob_model(), fp="3.5", depth=30.0, margin=6.0)  # blob has no FAPU
     layer = wb.layer("sibson-weights")
-    assert layer.title == "Sibson weight of 3.5"
+    assert layer.title == "Rig weight of 3.5"
     assert isinstance(layer.meshes[0], LayerMesh)
     img = wb.image("sibson-weights", size=(200, 150))
     assert img.shape == (150, 200, 3) and img.dtype == np.uint8
