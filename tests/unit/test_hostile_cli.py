@@ -177,3 +177,18 @@ def test_interrupted_animate_keeps_the_old_video_and_no_temporary(tmp_path, sig)
     assert f"facewb: interrupted by {signal.Signals(sig).name}" in err
     assert target.read_bytes() == b"the old video"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["long.fap", "out.mp4"]
+
+
+def test_info_keeps_long_part_names_whole_at_80_columns(monkeypatch, capsys, tmp_path):
+    name = "a_rather_long_part_name_from_a_modeller"
+    p = tmp_path / "parts.obj"
+    p.write_text(f"g {name}\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"
+                 "g other\nv 5 0 0\nv 6 0 0\nv 5 1 0\nf 4 5 6\n")
+    monkeypatch.setattr(sys, "argv", ["facewb", "info", str(p)])
+    monkeypatch.setenv("COLUMNS", "80")
+    with pytest.raises(SystemExit) as exit_:
+        main()
+    out = capsys.readouterr().out
+    assert exit_.value.code in (0, None)
+    assert name in out and "…" not in out
+    assert max(len(line) for line in out.splitlines()) <= 80

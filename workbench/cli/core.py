@@ -18,6 +18,7 @@ from typing import Annotated, Any
 
 import typer
 from rich.console import Console
+from rich.table import Table
 
 from workbench.errors import WorkbenchError
 from workbench.interrupts import received, stop_on_signals
@@ -80,6 +81,22 @@ def size_of(text: str) -> tuple[int, int]:
     if max(w, h) > MAX_SIDE:
         raise WorkbenchError(f"--size {text}: at most {MAX_SIDE} pixels a side")
     return w, h
+
+
+def keep_names_whole(table: Table, names: list[str], column: int = 0) -> Table:
+    """Never cut the names in ``table``'s ``column`` (nor numbers): in a narrow terminal the
+    other text columns fold onto more lines instead of ending a part name in "..."."""
+    table.padding = (0, 0)  # 2 characters a column more for the text
+    for k, col in enumerate(table.columns):
+        if k == column:
+            col.no_wrap = True
+            col.min_width = max([len(n) for n in names] + [len(str(col.header))])
+        else:
+            col.overflow = "fold"
+            cells = [str(c) for c in col.cells]
+            if cells and all(c.replace("/", "").replace(".", "").isdigit() for c in cells):
+                col.min_width = max(map(len, cells))  # counts stay whole too
+    return table
 
 
 def print_json(obj: Any) -> None:

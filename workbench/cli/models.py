@@ -19,6 +19,7 @@ from workbench.cli.core import (
     ViewOpt,
     app,
     fmt,
+    keep_names_whole,
     out,
     print_json,
     size_of,
@@ -84,7 +85,7 @@ def info(model: ModelArg = None, points: PointsOpt = None, as_json: JsonOpt = Fa
             p["texture"] or "—",
             p["follows"],
         )
-    out.print(t)
+    out.print(keep_names_whole(t, [p["name"] for p in s["parts"]]))
     fp = s["feature_points"]
     t = Table("group", "defined", "missing", title=f"feature points: {len(fp['defined'])} of 84")
     for g, slot in fp["by_group"].items():
