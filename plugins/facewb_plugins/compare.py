@@ -11,7 +11,7 @@ from workbench.model import FaceModel, fp_sort_key
 from workbench.mpeg4 import FAPU_DIVISOR
 from workbench.view.meshes import part_to_polydata
 from workbench.view.plugin import Label, Layer, LayerMesh, Param, PluginParamError
-from workbench.view.toolkit import Session, accessory_meshes, fap_request
+from workbench.view.toolkit import Session, accessory_meshes, fap_params, fap_request
 
 #: Colour of the parts other than the skin (eyes, teeth, tongue): neutral.
 ACCESSORY_COLOR = (0.95, 0.95, 0.95)
@@ -105,11 +105,7 @@ class CompareModels:
         "influence-region area relative to the skin."
     )
     parameters = (
-        Param("fap", "fap", 3, "FAP number or name (default 3, open_jaw)"),
-        Param("value", "float", 512.0, "FAP value in FAPU (AU = 1e-5 rad for the angle FAPs)",
-              minimum=-1e6, maximum=1e6),
-        Param("use_session_frame", "bool", False,
-              "apply the session's current FAP frame instead of fap = value"),
+        *fap_params(),
         Param("units", "choice", "fapu",
               "displacement field in 'fapu' (base distances of the normalising FAPU: 1 = one "
               "MNS0 = 1024 MNS) or 'model' units", choices=("fapu", "model")),

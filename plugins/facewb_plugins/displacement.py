@@ -13,6 +13,7 @@ from workbench.view.plugin import Label, Layer, LayerMesh, Param, PluginParamErr
 from workbench.view.toolkit import (
     Session,
     accessory_meshes,
+    fap_params,
     fap_request,
     outward_normals,
     unit_name,
@@ -94,11 +95,7 @@ class FapDisplacement:
     #: docs/make_gallery.py: open_jaw at 1 MNS0 (1024 FAPU), where the open mouth shows
     gallery = {"model": "generic-b", "params": {"value": 1024.0}, "view": "front"}
     parameters = (
-        Param("fap", "fap", 3, "FAP number or name (default 3, open_jaw)"),
-        Param("value", "float", 512.0, "FAP value in FAPU (AU = 1e-5 rad for the angle FAPs)",
-              minimum=-1e6, maximum=1e6),
-        Param("use_session_frame", "bool", False,
-              "show the session's current FAP frame instead of fap = value"),
+        *fap_params(),
         Param("spacing", "float", None,
               f"arrow spacing, model units (default: {ARROW_SPACING:.1%} of the face size)",
               minimum=0.0),

@@ -108,3 +108,11 @@ def test_param_defaults_are_the_compute_defaults(name):
     assert set(keywords) == set(declared), name
     for key, param in declared.items():
         assert keywords[key].default == param.default, (name, key)
+
+
+def test_fap_params_are_the_arguments_of_fap_request():
+    params = toolkit.fap_params(4, 200.0)
+    request = inspect.signature(toolkit.fap_request).parameters
+    assert [p.name for p in params] == [k for k in request if k not in ("session", "models")]
+    assert params[0].default == 4 and "lower_t_midlip" in params[0].description
+    assert params[1].default == 200.0 and params[2].default is False

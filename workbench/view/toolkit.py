@@ -28,7 +28,13 @@ from workbench.geometry import regions
 from workbench.geometry.sibson import sibson_coordinates
 from workbench.model import FaceModel
 from workbench.view.meshes import part_to_polydata
-from workbench.view.plugin import LayerMesh, PluginParamError, fap_request
+from workbench.view.plugin import (
+    SESSION_FRAME_PARAM,
+    LayerMesh,
+    Param,
+    PluginParamError,
+    fap_request,
+)
 from workbench.view.session import Session
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -41,6 +47,7 @@ __all__ = [
     "NEUTRAL_GREY",
     "Session",
     "accessory_meshes",
+    "fap_params",
     "fap_request",
     "feature_point_arg",
     "local_hops",
@@ -134,6 +141,21 @@ def accessory_meshes(
         V = None if vertices is None else vertices[p.name]
         out.append(LayerMesh(part_to_polydata(p, V), color=c, show_scalar_bar=False))
     return out
+
+
+def fap_params(fap: int = 3, value: float = 512.0) -> tuple[Param, Param, Param]:
+    """The parameters of a plugin driven by one FAP of its own or the session's frame:
+    ``fap``, ``value`` (FAPU; AU for the angle FAPs) and ``use_session_frame``, the
+    arguments of :func:`fap_request`. Give ``compute`` the same defaults."""
+    from workbench import mpeg4
+
+    return (
+        Param("fap", "fap", fap, f"FAP number or name (default {fap}, {mpeg4.fap(fap).name})"),
+        Param("value", "float", value, "FAP value in FAPU (AU = 1e-5 rad for the angle FAPs)",
+              minimum=-1e6, maximum=1e6),
+        Param(SESSION_FRAME_PARAM, "bool", False,
+              "show the session's current FAP frame instead of fap = value"),
+    )
 
 
 def local_hops(V: np.ndarray, F: np.ndarray, v: int, distance: float) -> int:
