@@ -46,6 +46,8 @@ HEADER = struct.Struct(">dI")
 DEFAULT_HOST = "127.0.0.1"
 #: Path a sender uses on a relay; any other path watches.
 SEND_PATH = "/send"
+#: Frames whose latency a receiver remembers.
+LATENCY_HISTORY = 1000
 
 
 class LiveError(WorkbenchError):
@@ -294,6 +296,7 @@ class LiveReceiver:
         self._recent: deque[tuple[float, int]] = deque()
         self._latency: float | None = None
         self._latency_sum = 0.0
+        self._latencies: deque[float] = deque(maxlen=LATENCY_HISTORY)
         self._connected = 0
         self._name = ""
         self._fps: float | None = None
@@ -378,6 +381,12 @@ class LiveReceiver:
                              None if self._latest is None else self._latest.number,
                              self._name, self._fps)
 
+    def latencies(self) -> list[float]:
+        """Latency of each of the last :data:`LATENCY_HISTORY` frames, ms (receive time minus
+        send time, both this machine's clock on loopback)."""
+        with self._lock:
+            return list(self._latencies)
+
     def wait_frames(self, n: int, timeout: float) -> bool:
         """Block until ``n`` frames were received or ``timeout`` seconds passed."""
         deadline = time.monotonic() + timeout
@@ -439,6 +448,7 @@ class LiveReceiver:
                 self._received += 1
                 self._latency = 1e3 * (got - sent)
                 self._latency_sum += self._latency
+                self._latencies.append(self._latency)
                 if self.record:
                     self._frames.append(f)
             self._new.notify_all()
