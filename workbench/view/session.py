@@ -13,13 +13,16 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from workbench.animation.fap import FapFrame, frame_from_values
 from workbench.errors import WorkbenchError
 from workbench.model import FaceModel
+
+if TYPE_CHECKING:  # pragma: no cover
+    from workbench.animation.rig import Rig
 
 
 @dataclass(frozen=True, eq=False)
@@ -65,8 +68,9 @@ class Session:
         """The primary model."""
         return self.models[0]
 
-    def rig(self, index: int = 0):
-        """The rig of ``models[index]``, built once per session."""
+    def rig(self, index: int = 0) -> Rig:
+        """The rig of ``models[index]``, built once per session (the deformation method
+        ``rig_options["method"]`` names, the workbench's own by default)."""
         model = self.models[index]
         key = (id(model), tuple(sorted(self.rig_options.items())))
         # The entry holds its model: an id is only unique while its object lives, and a
