@@ -71,12 +71,18 @@ def wait_for_picture(page) -> np.ndarray:
     """Wait until the view shows a rendered face (not the white loading canvas)."""
     page.wait_for_selector("#view img", state="attached")
 
-    def drawn():
+    seen = []
+
+    def drawn_and_settled():
+        # the side panels slide in as the page loads and the view resizes under them: wait
+        # until two pictures in a row agree, or a later change is taken for an action's
         img = view_image(page)
         coloured = (img.astype(int).sum(axis=2) < 600).mean()
-        return img if coloured > 0.05 else None
+        settled = bool(seen) and image_difference(img, seen[-1]) == 0.0
+        seen.append(img)
+        return img if coloured > 0.05 and settled else None
 
-    return poll(page, drawn, "the first rendered picture")
+    return poll(page, drawn_and_settled, "the first rendered picture")
 
 
 def image_difference(a: np.ndarray, b: np.ndarray) -> float:

@@ -36,7 +36,7 @@ CHROMIUM_ARGS = [
     "--no-first-run",
 ]
 #: Generous: the server builds the model's rig (seconds) before it listens.
-SERVER_START_TIMEOUT_S = 120.0
+SERVER_START_TIMEOUT_S = 300.0
 
 
 def _free_port() -> int:
@@ -67,30 +67,37 @@ def browser(sync_playwright):
 
 
 @pytest.fixture(scope="module")
-def server_url(browser, tmp_path_factory):
-    """URL of a web workbench on generic-a (started after the browser check, so it skips first)."""
+def workdir(tmp_path_factory) -> Path:
+    """The work folder of this module's server (saves from the page go inside it)."""
+    return tmp_path_factory.mktemp("work").resolve()
+
+
+def start_server(args: list[str], log: Path, url: str | None = None):
+    """Start ``python -m workbench.app ARGS --port P`` and wait until ``url`` (default the
+    page on loopback) answers; yields (url, process); stopped afterwards."""
     port = _free_port()
-    log = tmp_path_factory.mktemp("server") / "server.log"
     env = dict(os.environ, VTK_DEFAULT_OPENGL_WINDOW="vtkEGLRenderWindow")
     with open(log, "wb") as out:
         proc = subprocess.Popen(
-            [sys.executable, "-m", "workbench.app", "generic-a", "--port", str(port)],
+            [sys.executable, "-m", "workbench.app", *args, "--port", str(port)],
             cwd=REPO, env=env, stdout=out, stderr=subprocess.STDOUT,
         )
-    url = f"http://127.0.0.1:{port}/"
+    base = f"http://127.0.0.1:{port}/"
     deadline = time.monotonic() + SERVER_START_TIMEOUT_S
     try:
         while True:
             if proc.poll() is not None:
                 pytest.fail(f"the server exited with {proc.returncode}:\n{log.read_text()}")
             try:
-                with urllib.request.urlopen(url, timeout=2):
+                with urllib.request.urlopen(url or base, timeout=2):
                     break
+            except urllib.error.HTTPError:
+                break  # it answers (a refusal is an answer)
             except (urllib.error.URLError, ConnectionError, TimeoutError):
                 if time.monotonic() > deadline:
                     pytest.fail(f"the server did not answer within {SERVER_START_TIMEOUT_S} s")
                 time.sleep(0.25)  # polling for the port, not synchronising the test
-        yield url
+        yield base, proc
     finally:
         proc.terminate()
         try:
@@ -98,6 +105,15 @@ def server_url(browser, tmp_path_factory):
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
+
+
+@pytest.fixture(scope="module")
+def server_url(browser, workdir, tmp_path_factory):
+    """URL of a web workbench on generic-a (started after the browser check, so it skips first)."""
+    log = tmp_path_factory.mktemp("server") / "server.log"
+    yield from (url for url, _ in start_server(
+        ["generic-a", "--no-token", "--workdir", str(workdir), "--log", str(log.with_suffix(".wb.log"))],
+        log))
 
 
 @pytest.fixture

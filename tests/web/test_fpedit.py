@@ -161,6 +161,8 @@ def test_click_at_a_vertex_pixel_moves_the_point_there(ws):
 
 
 def test_save_points_writes_what_reads_back(ws, tmp_path, monkeypatch):
+    tmp_path = tmp_path.resolve()
+    monkeypatch.setattr(ws, "workdir", tmp_path)  # saves are confined to the work folder
     ws.load_model("generic-a")
     V = ws.model.skin.vertices
     ws.move_point("2.1", V[42])
@@ -174,18 +176,32 @@ def test_save_points_writes_what_reads_back(ws, tmp_path, monkeypatch):
         ws.save_points(tmp_path / "edited.json")
     with pytest.raises(WorkbenchError, match="does not exist"):
         ws.save_points(tmp_path / "nowhere" / "x.fp.json")
-    monkeypatch.chdir(tmp_path)  # a dataset's default is the working directory
+    # a dataset's default is the work folder; a relative path is taken from it
     assert ws.default_points_path() == tmp_path / "generic-a.fp.json"
     assert ws.save_points("rel.fp.json") == tmp_path / "rel.fp.json"
     ws.undo()
+
+
+def test_save_points_refuses_paths_outside_the_work_folder(ws, tmp_path, monkeypatch):
+    work = (tmp_path / "work").resolve()
+    work.mkdir()
+    (work / "sub").mkdir()
+    (work / "out").symlink_to(tmp_path)  # a link leading out
+    monkeypatch.setattr(ws, "workdir", work)
+    for escape in (tmp_path / "x.fp.json", "../x.fp.json", "sub/../../x.fp.json",
+                   "out/x.fp.json", "/etc/x.fp.json"):
+        with pytest.raises(WorkbenchError, match="inside the work folder"):
+            ws.save_points(escape)
+    assert not list(tmp_path.glob("*.fp.json"))
+    assert ws.save_points("sub/ok.fp.json") == work / "sub" / "ok.fp.json"
 
 
 def test_given_mesh_file_saves_next_to_itself(tmp_path, generic):
     from workbench.io import save_model
 
     mesh, _ = save_model(generic, tmp_path / "head.obj")
-    w = Workspace(str(mesh), size=(64, 48))
-    assert w.default_points_path() == tmp_path / "head.fp.json"
+    w = Workspace(str(mesh), size=(64, 48), workdir=tmp_path)
+    assert w.default_points_path() == (tmp_path / "head.fp.json").resolve()
     w.close()
 
 

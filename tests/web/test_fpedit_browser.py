@@ -24,7 +24,8 @@ def _choose_point(page, fp_id: str) -> None:
                  has_text=re.compile(rf"^\s*{re.escape(fp_id)} ")).first.click()
 
 
-def test_edit_moves_a_point_reports_constraints_undoes_and_saves(page, tmp_path):
+def test_edit_moves_a_point_reports_constraints_undoes_and_saves(page, workdir):
+    tmp_path = workdir  # saves go inside the server's work folder
     title = page.locator("#constraint-title")
     page.locator("#fp-edit").check()
     page.locator("#fp-editor").wait_for()

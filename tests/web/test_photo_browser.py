@@ -148,7 +148,9 @@ def test_a_point_is_deleted_and_added_back_with_a_click(page, photo_files):
     page.locator("#photo-front-add-hint").wait_for(state="detached")  # placed: mode ends
 
 
-def test_calibrate_shows_the_report_and_save_offers_the_files(page, tmp_path):
+def test_calibrate_shows_the_report_and_save_offers_the_files(page, workdir):
+    tmp_path = workdir / "photocal"  # saves go inside the server's work folder
+    tmp_path.mkdir()
     page.locator("#photo-calibrate").click()
     report = page.locator("#photo-report")
     report.wait_for(timeout=CALIBRATE_TIMEOUT_MS)

@@ -61,7 +61,7 @@ _HELD_FAPS = (3, 4, 5, 48, 49)
                                 max_size=3), min_size=1, max_size=5),
        st.data())
 def test_sliders_show_the_held_values_of_the_current_frame(ws, tmp_path_factory, sent, data):
-    from workbench.app.server import fap_controls
+    from workbench.app.panels.faps import fap_controls
 
     tmp = tmp_path_factory.mktemp("held")
     frames = [frame_from_values(d, number=k) for k, d in enumerate(sent)]
@@ -85,7 +85,7 @@ def test_sliders_show_the_held_values_of_the_current_frame(ws, tmp_path_factory,
 
 
 def test_fap_controls_show_the_first_viseme_and_expression():
-    from workbench.app.server import fap_controls
+    from workbench.app.panels.faps import fap_controls
 
     out = fap_controls({}, VisemeParam(4, 2, 30), ExpressionParam(3, 50, 1, 9),
                        (None, 0, 63, 0, 63))

@@ -102,10 +102,15 @@ class Workspace:
         A mesh path or embedded dataset name (default :data:`DEFAULT_MODEL`).
     size
         (width, height) of the picture in pixels (the view resizes it later).
+    workdir
+        The folder files named by the page are saved in (default: the current
+        directory); see :func:`workbench.app.access.confine`.
     """
 
-    def __init__(self, model_spec: str | None = None, size: tuple[int, int] = (800, 600)) -> None:
+    def __init__(self, model_spec: str | None = None, size: tuple[int, int] = (800, 600),
+                 workdir: str | Path | None = None) -> None:
         self.size = size
+        self.workdir = Path(workdir or Path.cwd()).resolve()
         self.model_spec = model_spec or DEFAULT_MODEL
         self.second_spec: str | None = None
         # every model read, imported or edited, by spec: switching back finds the edits
@@ -319,34 +324,49 @@ class Workspace:
 
     def default_points_path(self) -> Path:
         """Where Save points writes by default: ``NAME.fp.json`` next to the mesh file the
-        server was started with (the file it reads back), else in the working directory."""
+        server was started with (the file it reads back) when that is in the work folder,
+        else in the work folder."""
         spec = Path(self.model_spec)
         if self.model_spec == self._given_spec and spec.is_file():
             # the name load_model looks for next to the mesh (io.points_file_for)
-            return spec.with_name(spec.with_suffix("").name + ".fp.json").resolve()
+            beside = spec.with_name(spec.with_suffix("").name + ".fp.json").resolve()
+            if self.workdir in beside.parents:
+                return beside
         stem = Path(self.model_spec.split(" (")[0]).with_suffix("").name or "model"
-        return (Path.cwd() / f"{stem}.fp.json").resolve()
+        return self.workdir / f"{stem}.fp.json"
 
-    def save_points(self, path: str | Path | None = None) -> Path:
+    def save_points(self, path: str | Path | None = None, copy_to: Path | None = None) -> Path:
         """Write the primary model's feature points as ``.fp.json``, atomically.
 
         Parameters
         ----------
         path
-            Destination (relative: to the server's working directory); ``None``:
+            Destination inside :attr:`workdir` (relative: to it); ``None``:
             :meth:`default_points_path`. Must end in ``.fp.json``, in an
             existing directory.
+        copy_to
+            A folder of the server's own (e.g. the one it serves downloads
+            from) that gets the same file too.
+
+        Raises
+        ------
+        WorkbenchError
+            Not ``.fp.json``, outside the work folder, or in a missing directory.
         """
+        from workbench.app.access import confine
         from workbench.io.points import write_points
 
-        path = Path(path).expanduser() if path else self.default_points_path()
+        path = confine(path or self.default_points_path(), self.workdir,
+                       "feature-point file")
         if not path.name.lower().endswith(".fp.json"):
             raise WorkbenchError(f"{path}: feature points are saved as .fp.json; "
                                  "give a file name ending in .fp.json")
-        path = path if path.is_absolute() else Path.cwd() / path
         if not path.parent.is_dir():
             raise WorkbenchError(f"{path}: the directory {path.parent} does not exist")
-        write_points(self.model, path, source=f"web workbench edit of {self.model_spec}")
+        source = f"web workbench edit of {self.model_spec}"
+        write_points(self.model, path, source=source)
+        if copy_to is not None:
+            write_points(self.model, copy_to / path.name, source=source)
         return path
 
     # -- rig ---------------------------------------------------------------
@@ -608,6 +628,8 @@ class Workspace:
             pl = layer_plotter(layer, self.session.models, self.size, "front")
             self._meshes = None
             self.layer = layer
+        # no multisampling: most of an offscreen frame's cost on Mesa (docs/web.md)
+        pl.render_window.SetMultiSamples(0)
         key = (id(self.model), self.layer is None, self.layer.n_viewports if self.layer else 1)
         # the same model, or an edit of it (a moved point, a clean-up): keep the camera
         if old is not None and self.model_spec == self._view_spec:

@@ -143,10 +143,22 @@ def serve(
     model: ModelArg = None,
     port: Annotated[int, typer.Option("--port", help="TCP port.")] = 8080,
     host: Annotated[str, typer.Option("--host", help="Address to listen on.")] = "127.0.0.1",
+    fap: Annotated[Path | None, typer.Option(
+        "--fap", help="A .fap file shown on the timeline (frame 0).")] = None,
+    workdir: Annotated[Path | None, typer.Option(
+        "--workdir", help="Work folder: the page saves only inside it (default: current).")]
+        = None,
+    token: Annotated[str | None, typer.Option(
+        "--token", help="Token every request must carry (default: a random one).")] = None,
+    no_token: Annotated[bool, typer.Option(
+        "--no-token", help="Serve without a token (loopback --host only).")] = False,
+    log: Annotated[Path | None, typer.Option(
+        "--log", help="Log file (default: facewb-serve.log in the work folder).")] = None,
 ) -> None:
-    """Start the web workbench (trame, server-side rendering) at http://HOST:PORT/."""
+    """Start the web workbench (trame) and print its URL (with ?token=...)."""
     from workbench.app import serve as serve_app
 
-    serve_app(model, port, host)
+    serve_app(model, port, host, fap=fap, workdir=workdir, token=token, no_token=no_token,
+              log=log)
 
 

@@ -13,6 +13,7 @@ selects it and shows its id and pixel coordinates (and a *delete* button). A
 point the photo lacks is added by choosing its id in *add a point* (the
 model's feature points the photo does not have) and clicking on the photo.
 
+It is a :class:`~workbench.app.panel.Panel` (:class:`PhotoPanel`).
 *Calibrate* runs :func:`workbench.app.photocal.run_calibration` in a worker
 thread (the page stays live and shows its progress), then renders the model
 before and after on the server (VTK stays on the event-loop thread). *Save*
@@ -31,6 +32,9 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+from workbench.app import keys
+from workbench.app.access import confine
+from workbench.app.panel import Panel, error_message, upload_content, upload_list
 from workbench.app.photocal import (
     VIEWS,
     CalibrationResult,
@@ -51,18 +55,10 @@ _VIEW_TITLES = {"front": "Front photo", "side": "Side photo (the face's left sid
 
 def _upload(value: Any) -> tuple[str, bytes] | None:
     """(name, bytes) of a VFileInput value (a file dict or a list of them)."""
-    if not value:
+    files = upload_list(value)
+    if not files:
         return None
-    f = value[0] if isinstance(value, list) else value
-    content = f.get("content")
-    if isinstance(content, list):
-        content = b"".join(content)
-    return f.get("name", "upload"), content or b""
-
-
-def _message(exc: Exception) -> str:
-    return str(exc) if isinstance(exc, WorkbenchError) else (
-        f"internal error: {type(exc).__name__}: {exc}")
+    return files[0].get("name", "upload"), upload_content(files[0])
 
 
 def _report_lines(result: CalibrationResult) -> list[dict[str, str]]:
@@ -191,7 +187,7 @@ def _build_results(v3, html, ctrl) -> None:
         v3.VBtn("Calibrate", click=ctrl.photocal_calibrate, color="primary",
                 loading=("photo_busy",), disabled=("!photo_front || !photo_side",),
                 id="photo-calibrate", classes="mr-2 mb-1")
-        v3.VTextField(label="save into (a directory on the server)",
+        v3.VTextField(label="save into (a folder in the work folder)",
                       v_model=("photo_save_dir",), density="compact", hide_details=True,
                       id="photo-save-dir", classes="mb-1", style="min-width: 100%;")
         v3.VBtn("Save", click=ctrl.photocal_save, variant="tonal",
@@ -227,294 +223,307 @@ def _build_results(v3, html, ctrl) -> None:
                    download=("f.name",), classes="photo-download text-caption")
 
 
-def build_photo_panel(server, ws) -> PhotoCalibration:
-    """Build the photo calibration panel and register its handlers.
+def _for_view(handler, view: str):
+    """A state-change callback calling ``handler(view)``."""
+    def on_change(**_):
+        handler(view)
+    return on_change
 
-    Call inside the page's drawer: it adds the *Calibrate from photos* button
-    there and the panel as a dialog.
 
-    Parameters
-    ----------
-    server
-        The trame server of the page.
-    ws
-        Its :class:`~workbench.app.workspace.Workspace` (the current model is
-        the prior of the calibration).
+class PhotoPanel(Panel):
+    """Calibrate the primary model from a front and a side photo (a dialog).
 
     The panel shows its own errors (the page's message line is behind the
     dialog); *Use* sets the page's ``model``, whose handler switches to the
-    model and builds its rig.
-
-    Returns
-    -------
-    PhotoCalibration
-        The panel's state (for tests and scripts).
+    model and builds its rig. :attr:`pc` holds the panel's state (for tests
+    and scripts).
     """
-    from trame.widgets import html
-    from trame.widgets import vuetify3 as v3
-    from trame_client.widgets.core import HtmlElement
 
-    state, ctrl = server.state, server.controller
-    pc = PhotoCalibration()
-    out_dir = Path(tempfile.mkdtemp(prefix="facewb-photocal-"))
-    server.enable_module({"serve": {SERVE_KEY: str(out_dir)}})
-    serial = itertools.count(1)
-    urls: dict[str, str] = {}
-    # Save once per calibration and directory
-    saved: dict[str, Any] = {"result": None, "model": None, "dir": None}
+    name = "photos"
+    title = "Calibrate from photos"
+    icon = "mdi-camera-account"
+    side = "left"
 
-    state.photo_open = False
-    state.photo_error = ""
-    state.photo_sel = None
-    state.photo_sel_info = ""
-    state.photo_drag = None
-    state.photo_busy = False
-    state.photo_progress = 0
-    state.photo_progress_text = ""
-    state.photo_report = []
-    state.photo_stale = False
-    state.photo_renders = []
-    state.photo_saved = []
-    state.photo_saved_dir = ""
-    state.photo_save_dir = str(out_dir)
-    for view in VIEWS:
-        state[f"photo_{view}"] = None
-        state[f"photo_{view}_add"] = None
+    def __init__(self, app) -> None:
+        super().__init__(app)
+        self.pc = PhotoCalibration()
+        self.out_dir = Path(tempfile.mkdtemp(prefix="facewb-photocal-"))
+        self.server.enable_module({"serve": {SERVE_KEY: str(self.out_dir)}})
+        self._serial = itertools.count(1)
+        self._urls: dict[str, str] = {}
+        # Save writes once per calibration and directory
+        self._saved_result: CalibrationResult | None = None
+        self._saved_model: Path | None = None
+        self._saved_dir: Path | None = None
 
-    def panel_fail(exc: Exception) -> None:
-        state.photo_error = _message(exc)
+    def bind(self) -> None:
+        s = self.state
+        s[keys.PHOTO_OPEN] = False
+        s[keys.PHOTO_ERROR] = ""
+        s[keys.PHOTO_SEL] = None
+        s[keys.PHOTO_SEL_INFO] = ""
+        s[keys.PHOTO_DRAG] = None
+        s[keys.PHOTO_BUSY] = False
+        s[keys.PHOTO_PROGRESS] = 0
+        s[keys.PHOTO_PROGRESS_TEXT] = ""
+        s[keys.PHOTO_REPORT] = []
+        s[keys.PHOTO_STALE] = False
+        s[keys.PHOTO_RENDERS] = []
+        s[keys.PHOTO_SAVED] = []
+        s[keys.PHOTO_SAVED_DIR] = ""
+        s[keys.PHOTO_SAVE_DIR] = str(self.out_dir)
+        for view in VIEWS:
+            s[keys.photo_key(view)] = None
+            s[keys.photo_key(view, "add")] = None
+            s.change(keys.photo_key(view, "upload"))(_for_view(self.on_photo, view))
+            s.change(keys.photo_key(view, "sidecar_upload"))(_for_view(self.on_sidecar, view))
+        s.change(keys.PHOTO_OPEN)(self.on_open)
+        self.server.trigger("photocal_move")(self.on_move)
+        self.server.trigger("photocal_add")(self.on_add)
+        self.server.trigger("photocal_delete")(self.on_delete)
+        self.server.trigger("photocal_reset")(self.on_reset)
+        self.ctrl.photocal_calibrate = self.calibrate
+        self.ctrl.photocal_save = self.save
+        self.ctrl.photocal_use = self.use
 
-    def refresh(*views: str) -> None:
+    # -- what the page shows ---------------------------------------------------
+    def fail(self, exc: BaseException) -> None:
+        self.state[keys.PHOTO_ERROR] = error_message(exc)
+
+    def refresh(self, *views: str) -> None:
+        """Send the overlays of ``views`` (default both) and whether the result is stale."""
         for view in views or VIEWS:
-            if view in pc.photos:
-                state[f"photo_{view}"] = {**pc.overlay(view, ws.model), "url": urls[view]}
-        state.photo_stale = pc.stale
+            if view in self.pc.photos:
+                self.state[keys.photo_key(view)] = {**self.pc.overlay(view, self.ws.model),
+                                                    "url": self._urls[view]}
+        self.state[keys.PHOTO_STALE] = self.pc.stale
 
-    def show_selection(view: str, fp_id: str) -> None:
-        u, v = pc.photos[view].points[fp_id]
-        state.photo_sel = {"view": view, "id": fp_id}
-        state.photo_sel_info = f"selected {fp_id} ({view}): u {u:.1f}, v {v:.1f} px"
+    def _show_selection(self, view: str, fp_id: str) -> None:
+        u, v = self.pc.photos[view].points[fp_id]
+        self.state[keys.PHOTO_SEL] = {"view": view, "id": fp_id}
+        self.state[keys.PHOTO_SEL_INFO] = f"selected {fp_id} ({view}): u {u:.1f}, v {v:.1f} px"
 
-    def publish(view: str) -> None:
+    def _publish(self, view: str) -> None:
         """Serve the loaded photo under a new name (no stale browser cache)."""
-        photo = pc.photos[view]
-        name = f"{view}-{next(serial)}.{photo.extension}"
-        (out_dir / name).write_bytes(photo.data)
-        urls[view] = f"/{SERVE_KEY}/{name}"
+        photo = self.pc.photos[view]
+        name = f"{view}-{next(self._serial)}.{photo.extension}"
+        (self.out_dir / name).write_bytes(photo.data)
+        self._urls[view] = f"/{SERVE_KEY}/{name}"
 
-    def make_photo_handler(view: str):
-        def on_photo(**_):
-            up = _upload(state[f"photo_{view}_upload"])
+    # -- handlers ----------------------------------------------------------------
+    def on_photo(self, view: str) -> None:
+        try:
+            up = _upload(self.state[keys.photo_key(view, "upload")])
             if up is None:
                 return
-            try:
-                pc.load_photo(view, up[0], up[1], ws.model)
-            except Exception as exc:
-                panel_fail(exc)
-                return
-            state.photo_error = ""
-            publish(view)
-            if state.photo_sel and state.photo_sel.get("view") == view:
-                state.photo_sel = None
-            refresh(view)
-        return on_photo
+            self.pc.load_photo(view, up[0], up[1], self.ws.model)
+        except Exception as exc:
+            self.fail(exc)
+            return
+        self.state[keys.PHOTO_ERROR] = ""
+        self._publish(view)
+        sel = self.state[keys.PHOTO_SEL]
+        if sel and sel.get("view") == view:
+            self.state[keys.PHOTO_SEL] = None
+        self.refresh(view)
 
-    def make_sidecar_handler(view: str):
-        def on_sidecar(**_):
-            up = _upload(state[f"photo_{view}_sidecar_upload"])
+    def on_sidecar(self, view: str) -> None:
+        try:
+            up = _upload(self.state[keys.photo_key(view, "sidecar_upload")])
             if up is None:
                 return
-            try:
-                pc.load_sidecar(view, up[0], up[1])
-            except Exception as exc:
-                panel_fail(exc)
-                return
-            state.photo_error = ""
-            refresh(view)
-        return on_sidecar
-
-    for view in VIEWS:
-        state.change(f"photo_{view}_upload")(make_photo_handler(view))
-        state.change(f"photo_{view}_sidecar_upload")(make_sidecar_handler(view))
-
-    @state.change("photo_open")
-    def on_open(photo_open, **_):
-        if photo_open:  # the page's model may have changed meanwhile
-            refresh()
-
-    @server.trigger("photocal_move")
-    def on_move(view, fp_id, u, v):
-        try:
-            pc.move_point(view, fp_id, u, v)
+            self.pc.load_sidecar(view, up[0], up[1])
         except Exception as exc:
-            panel_fail(exc)
-            refresh(view)  # puts the marker back
+            self.fail(exc)
             return
-        show_selection(view, fp_id)
-        refresh(view)
+        self.state[keys.PHOTO_ERROR] = ""
+        self.refresh(view)
 
-    @server.trigger("photocal_add")
-    def on_add(view, fp_id, u, v):
+    def on_open(self, **_) -> None:
+        if self.state[keys.PHOTO_OPEN]:  # the page's model may have changed meanwhile
+            self.refresh()
+
+    def on_move(self, view: str, fp_id: str, u: float, v: float) -> None:
         try:
-            pc.add_point(view, fp_id, u, v, ws.model)
+            self.pc.move_point(view, fp_id, u, v)
         except Exception as exc:
-            panel_fail(exc)
+            self.fail(exc)
+            self.refresh(view)  # puts the marker back
             return
-        state.photo_error = ""
-        state[f"photo_{view}_add"] = None
-        show_selection(view, fp_id)
-        refresh(view)
+        self._show_selection(view, fp_id)
+        self.refresh(view)
 
-    @server.trigger("photocal_delete")
-    def on_delete(view, fp_id):
+    def on_add(self, view: str, fp_id: str, u: float, v: float) -> None:
         try:
-            pc.delete_point(view, fp_id)
+            self.pc.add_point(view, fp_id, u, v, self.ws.model)
         except Exception as exc:
-            panel_fail(exc)
+            self.fail(exc)
             return
-        state.photo_error = ""
-        state.photo_sel = None
-        refresh(view)
+        self.state[keys.PHOTO_ERROR] = ""
+        self.state[keys.photo_key(view, "add")] = None
+        self._show_selection(view, fp_id)
+        self.refresh(view)
 
-    @server.trigger("photocal_reset")
-    def on_reset(view):
+    def on_delete(self, view: str, fp_id: str) -> None:
         try:
-            pc.reset_points(view, ws.model)
+            self.pc.delete_point(view, fp_id)
         except Exception as exc:
-            panel_fail(exc)
+            self.fail(exc)
             return
-        state.photo_sel = None
-        refresh(view)
+        self.state[keys.PHOTO_ERROR] = ""
+        self.state[keys.PHOTO_SEL] = None
+        self.refresh(view)
 
-    def set_progress(fraction: float, text: str) -> None:
-        with state:
-            state.photo_progress = round(100 * fraction)
-            state.photo_progress_text = text
+    def on_reset(self, view: str) -> None:
+        try:
+            self.pc.reset_points(view, self.ws.model)
+        except Exception as exc:
+            self.fail(exc)
+            return
+        self.state[keys.PHOTO_SEL] = None
+        self.refresh(view)
 
-    async def calibrate_async(front, side, model) -> None:
+    def _set_progress(self, fraction: float, text: str) -> None:
+        with self.state:
+            self.state[keys.PHOTO_PROGRESS] = round(100 * fraction)
+            self.state[keys.PHOTO_PROGRESS_TEXT] = text
+
+    def _render_before_after(self, result: CalibrationResult) -> list[dict[str, str]]:
+        """Before and after side by side, one row per view (rendered on this thread: VTK)."""
+        n = next(self._serial)
+        renders = []
+        for view in VIEWS:
+            for title, m in (("before", result.prior), ("after", result.model)):
+                name = f"render-{n}-{title}-{view}.png"
+                render_model(m, self.out_dir / name, RENDER_SIZE, view)
+                label = m.name if title == "before" else "calibrated"
+                renders.append({"title": f"{title}: {label} ({view})",
+                                "url": f"/{SERVE_KEY}/{name}"})
+        return renders
+
+    async def _calibrate(self, front, side, model) -> None:
         loop = asyncio.get_running_loop()
 
         def progress(fraction: float, text: str) -> None:  # called in the worker thread
-            loop.call_soon_threadsafe(set_progress, 0.8 * fraction, text)
+            loop.call_soon_threadsafe(self._set_progress, 0.8 * fraction, text)
 
+        s = self.state
         try:
             result = await loop.run_in_executor(None, run_calibration, front, side, model,
                                                 progress)
-            set_progress(0.85, "rendering before / after")
+            self._set_progress(0.85, "rendering before / after")
             await asyncio.sleep(0)  # let the progress reach the page
-            n = next(serial)
-            renders = []
-            for view in VIEWS:  # before and after side by side, one row per view
-                for title, m in (("before", result.prior), ("after", result.model)):
-                    name = f"render-{n}-{title}-{view}.png"
-                    render_model(m, out_dir / name, RENDER_SIZE, view)
-                    label = m.name if title == "before" else "calibrated"
-                    renders.append({"title": f"{title}: {label} ({view})",
-                                    "url": f"/{SERVE_KEY}/{name}"})
+            renders = self._render_before_after(result)
         except Exception as exc:
-            with state:
-                panel_fail(exc)
-                state.photo_busy = False
+            with s:
+                self.fail(exc)
+                s[keys.PHOTO_BUSY] = False
             return
-        with state:
-            pc.set_result(result)
-            state.photo_report = _report_lines(result)
-            state.photo_renders = renders
-            state.photo_saved = []
-            state.photo_saved_dir = ""
-            state.photo_busy = False
-            state.photo_progress_text = (
+        with s:
+            self.pc.set_result(result)
+            s[keys.PHOTO_REPORT] = _report_lines(result)
+            s[keys.PHOTO_RENDERS] = renders
+            s[keys.PHOTO_SAVED] = []
+            s[keys.PHOTO_SAVED_DIR] = ""
+            s[keys.PHOTO_BUSY] = False
+            s[keys.PHOTO_PROGRESS_TEXT] = (
                 f"calibrated {model.name} from {front.image} and {side.image}")
-            state.photo_error = ""
-            refresh()
+            s[keys.PHOTO_ERROR] = ""
+            self.refresh()
 
-    def calibrate():
-        if state.photo_busy:
+    def calibrate(self) -> None:
+        if self.state[keys.PHOTO_BUSY]:
             return
         try:
-            front, side = pc.snapshot()
+            front, side = self.pc.snapshot()
         except Exception as exc:
-            panel_fail(exc)
+            self.fail(exc)
             return
-        state.photo_error = ""
-        state.photo_busy = True
-        set_progress(0.0, "starting")
-        asyncio.ensure_future(calibrate_async(front, side, ws.model))
+        self.state[keys.PHOTO_ERROR] = ""
+        self.state[keys.PHOTO_BUSY] = True
+        self._set_progress(0.0, "starting")
+        asyncio.ensure_future(self._calibrate(front, side, self.ws.model))
 
-    def save_files() -> Path | None:
+    def save_files(self) -> Path | None:
         """Write the files once per calibration and directory; returns the model's path.
 
         Into the typed directory (checked first: nothing is written when it is
         refused); the default is a fresh subdirectory of the served one, and
         for any other directory a copy goes there too, for the download links.
         """
+        pc, s = self.pc, self.state
         try:
-            target = check_output_dir(state.photo_save_dir)
+            target = check_output_dir(s[keys.PHOTO_SAVE_DIR])
+            if target != self.out_dir:  # the served folder is the server's own
+                target = confine(target, self.ws.workdir, "output folder")
         except Exception as exc:
-            panel_fail(exc)
+            self.fail(exc)
             return None
-        if (pc.result is not None and saved["result"] is pc.result and not pc.stale
-                and saved["dir"] == target):
-            return saved["model"]
-        sub = f"saved-{next(serial)}"
-        served = out_dir / sub
+        if (pc.result is not None and self._saved_result is pc.result and not pc.stale
+                and self._saved_dir == target):
+            return self._saved_model
+        sub = f"saved-{next(self._serial)}"
+        served = self.out_dir / sub
         try:
             pc.check_saveable()  # before anything is written
             served.mkdir()
             copies = pc.save(served)
-            written = copies if target == out_dir else pc.save(target)
+            written = copies if target == self.out_dir else pc.save(target)
         except Exception as exc:
-            panel_fail(exc)
+            self.fail(exc)
             return None
-        saved.update(result=pc.result, model=written[0], dir=target)
-        state.photo_error = ""
-        state.photo_saved_dir = str(written[0].parent)
-        state.photo_saved = [{"name": p.name, "url": f"/{SERVE_KEY}/{sub}/{p.name}"}
-                             for p in copies]
+        self._saved_result, self._saved_model, self._saved_dir = pc.result, written[0], target
+        s[keys.PHOTO_ERROR] = ""
+        s[keys.PHOTO_SAVED_DIR] = str(written[0].parent)
+        s[keys.PHOTO_SAVED] = [{"name": p.name, "url": f"/{SERVE_KEY}/{sub}/{p.name}"}
+                               for p in copies]
         return written[0]
 
-    def save() -> None:  # a trigger's result goes to the browser: return nothing
-        save_files()
+    def save(self) -> None:  # a trigger's result goes to the browser: return nothing
+        self.save_files()
 
-    def use() -> None:
-        result = pc.result
-        if result is None or pc.stale:
-            panel_fail(WorkbenchError("calibrate first" if result is None else
-                                      "the points changed since the last calibration: "
-                                      "calibrate again"))
+    def use(self) -> None:
+        result = self.pc.result
+        if result is None or self.pc.stale:
+            self.fail(WorkbenchError("calibrate first" if result is None else
+                                     "the points changed since the last calibration: "
+                                     "calibrate again"))
             return
-        spec = ws.add_model(f"{result.prior.name} (calibrated from photos)", result.model)
-        state.model_items = ws.model_choices()
-        state.photo_open = False
-        state.model = spec  # the page's model handler makes it the primary model
+        spec = self.ws.add_model(f"{result.prior.name} (calibrated from photos)", result.model)
+        self.state[keys.MODEL_ITEMS] = self.ws.model_choices()
+        self.state[keys.PHOTO_OPEN] = False
+        self.state[keys.MODEL] = spec  # the page's model handler makes it the primary model
 
-    ctrl.photocal_calibrate = calibrate
-    ctrl.photocal_save = save
-    ctrl.photocal_use = use
+    # -- widgets -------------------------------------------------------------------
+    def ui(self) -> None:
+        from trame.widgets import html
+        from trame.widgets import vuetify3 as v3
+        from trame_client.widgets.core import HtmlElement
 
-    # -- layout --------------------------------------------------------------
-    v3.VBtn("Calibrate from photos", prepend_icon="mdi-camera-account", block=True,
-            variant="tonal", classes="my-2", click="photo_open = true", id="photo-open")
-    with v3.VDialog(v_model=("photo_open",), max_width=1240, scrollable=True,
-                    id="photo-dialog"):
-        with v3.VCard(id="photo-panel"):
-            with v3.VCardTitle(classes="d-flex align-center"):
-                html.Span("Calibrate the current model from two photos")
-                v3.VSpacer()
-                v3.VBtn(icon="mdi-close", variant="text", size="small",
-                        click="photo_open = false", id="photo-close")
-            with v3.VCardText():
-                v3.VAlert(v_if="photo_error", text=("photo_error",), type="error",
-                          density="compact", closable=True, click_close="photo_error = ''",
-                          id="photo-error", classes="mb-2")
-                html.Div(
-                    "Drag the yellow markers onto the feature points of each photo (a click "
-                    "selects one). Blue: the model's outline and feature points, orange: "
-                    "their misfit, green: the calibrated model.", classes="text-caption mb-2")
-                with v3.VRow(dense=True):
-                    for view in VIEWS:
+        v3.VBtn("Calibrate from photos", prepend_icon="mdi-camera-account", block=True,
+                variant="tonal", classes="my-2", click=f"{keys.PHOTO_OPEN} = true",
+                id="photo-open")
+        with v3.VDialog(v_model=(keys.PHOTO_OPEN,), max_width=1240, scrollable=True,
+                        id="photo-dialog"):
+            with v3.VCard(id="photo-panel"):
+                with v3.VCardTitle(classes="d-flex align-center"):
+                    html.Span("Calibrate the current model from two photos")
+                    v3.VSpacer()
+                    v3.VBtn(icon="mdi-close", variant="text", size="small",
+                            click=f"{keys.PHOTO_OPEN} = false", id="photo-close")
+                with v3.VCardText():
+                    v3.VAlert(v_if=keys.PHOTO_ERROR, text=(keys.PHOTO_ERROR,), type="error",
+                              density="compact", closable=True,
+                              click_close=f"{keys.PHOTO_ERROR} = ''", id="photo-error",
+                              classes="mb-2")
+                    html.Div(
+                        "Drag the yellow markers onto the feature points of each photo (a "
+                        "click selects one). Blue: the model's outline and feature points, "
+                        "orange: their misfit, green: the calibrated model.",
+                        classes="text-caption mb-2")
+                    with v3.VRow(dense=True):
+                        for view in VIEWS:
+                            with v3.VCol(cols=4):
+                                _build_photo(v3, html, HtmlElement, view)
                         with v3.VCol(cols=4):
-                            _build_photo(v3, html, HtmlElement, view)
-                    with v3.VCol(cols=4):
-                        _build_results(v3, html, ctrl)
-    return pc
+                            _build_results(v3, html, self.ctrl)

@@ -1,0 +1,1 @@
+"""The panels of the web page, one module each (see :mod:`workbench.app.panel`)."""
