@@ -33,3 +33,16 @@ def test_template_points_lie_where_an_orthographic_photo_shows_them(monkeypatch,
     cam = fit_camera(view, photo.uv(ids), X)
     np.testing.assert_allclose(cam.project(X), photo.uv(ids), atol=1e-6)
     assert ("2.1" in ids) and (("3.5" in ids) == (view == "front"))  # the chin; a pupil
+
+
+def test_documented_example_reads():
+    from pathlib import Path
+
+    example = Path(__file__).resolve().parents[2] / "docs" / "photo-points-example.json"
+    photo = read_photo_points(example)
+    assert photo.view == "front" and photo.size == (800, 800) and len(photo.points) == 9
+    # its camera is the template picture's: the model's points project onto the listed pixels
+    model = resolve_model("generic-a", None)
+    ids = sorted(photo.points)
+    uv = photo.camera.project(np.array([model.position(i) for i in ids]))
+    np.testing.assert_allclose(uv, photo.uv(ids), atol=0.2)
