@@ -40,7 +40,7 @@ SAY_FPS = 25.0
 #: The page side of the audio clock: ask for the frame at the audio's time, one request in
 #: flight at a time (the newest time wins), every animation frame while it plays.
 SAY_JS = """
-window.facewbSay = (function () {
+window.facewbSay = window.facewbSay || (function () {  // once, however often shown
   let want = null, busy = false, running = false, last = -1;
   const audio = () => document.getElementById('say-audio');
   const fps = () => window.trame.state.get('say_fps') || 25;
