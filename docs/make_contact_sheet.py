@@ -1,9 +1,15 @@
-"""Render docs/img/contact-sheet.png: real .fap files played on the generic faces and song.WRL.
+"""Render docs/img/contact-sheet.png: real .fap files played on every head we can read.
 
 Rows are files from five MPEG-4 tool chains (Xface, VREng, Crystal TTVS, Greta, SEMAINE),
-columns are models; each cell shows the frame where the file's FAPs are most active, so a
-joy file should smile and an anger file frown. Needs ``../shared`` (the files are
-third-party and are never copied into the repository).
+columns are models (the generic faces, song.WRL, Greta, CANDIDE-3, MediaPipe, Surrey);
+each cell shows the frame where the file's FAPs are most active, so a joy file should
+smile and an anger file frown. Needs ``../shared`` (the files are third-party and are
+never copied into the repository).
+
+Also writes ``docs/img/contact-sheet-flips.json`` and prints it as a markdown table: per
+model, the triangles turned over against the neutral face (all parts) under each of the
+standard's expressions and visemes at full intensity, and the most over all frames of
+each real file.
 
 Also renders the region-border figures of ``docs/animation.md``: Crystal TTVS
 "emotions" frame 4 on generic-b's cheek with the border rule and with the Sibson
@@ -37,7 +43,64 @@ FILES = [
     ("greta_cpp/bari21_1.fap", "Greta (bari21_1)"),
     ("semaine/example2.fap", "SEMAINE example2"),
 ]
-CELL = (300, 300)
+CELL = (240, 260)
+#: The heads: (label, mesh, feature points or None for the file's own / a known binding).
+HEADS = [
+    ("generic-a", None, None),
+    ("generic-b", None, None),
+    ("song", "crystal_ttvs/song.WRL", "crystal_ttvs/song.fdp"),
+    ("Greta", "greta_cpp/greta_vertices.vtx", None),
+    ("CANDIDE-3", "candide3/candide3.wfm", None),
+    ("MediaPipe", "mediapipe/canonical_face_model.obj", None),
+    ("Surrey", "eos_sfm/sfm_reference.obj", None),
+]
+
+
+def heads() -> list:
+    """The models of :data:`HEADS`, named by their label."""
+    import warnings
+
+    out = []
+    for label, mesh, points in HEADS:
+        if mesh is None:
+            m = resolve_model(label)
+        else:
+            with warnings.catch_warnings():  # MediaPipe names a .mtl it does not ship
+                warnings.simplefilter("ignore", UserWarning)
+                m = load_model(THIRD / mesh, None if points is None else THIRD / points)
+        out.append(m.replace(name=label))
+    return out
+
+
+def flip_table(models, rigs) -> dict[str, dict[str, int]]:
+    """Model -> {expression / viseme / file: flipped triangles (all parts)}."""
+    from workbench import mpeg4
+    from workbench.animation.fap import ExpressionParam, VisemeParam, frame_from_values
+    from workbench.animation.quality import pose_changes
+
+    def flips(model, posed) -> int:
+        return sum(c.flipped_triangles for c in pose_changes(model, posed).values())
+
+    shapes = [(e.name, {"expression": ExpressionParam(e.number, 63)})
+              for e in mpeg4.expressions() if e.number]
+    shapes += [(v.name, {"viseme": VisemeParam(v.number, 0, 63)})
+               for v in mpeg4.visemes() if v.number]
+    files = [(title, read_fap(THIRD / rel).values_held()) for rel, title in FILES]
+    table: dict[str, dict[str, int]] = {}
+    for model, rig in zip(models, rigs, strict=True):
+        row = {name: flips(model, rig.pose(frame_from_values(v))) for name, v in shapes}
+        for title, held in files:
+            row[title] = max(flips(model, rig.pose(values)) for values in held)
+        table[model.name] = row
+    return table
+
+
+def markdown(table: dict[str, dict[str, int]]) -> str:
+    cols = list(next(iter(table.values())))
+    lines = ["| model | " + " | ".join(cols) + " |", "|---" * (len(cols) + 1) + "|"]
+    lines += [f"| {m} | " + " | ".join(str(row[c]) for c in cols) + " |"
+              for m, row in table.items()]
+    return "\n".join(lines)
 BORDER_FILE = ("crystal_ttvs/7_basic_emotion.fap", 4)
 
 
@@ -52,8 +115,7 @@ def main() -> int:
     if not THIRD.exists():
         print(f"needs {THIRD} (absent)", file=sys.stderr)
         return 1
-    models = [resolve_model("generic-a"), resolve_model("generic-b"),
-              load_model(THIRD / "crystal_ttvs" / "song.WRL")]
+    models = heads()
     rigs = [build_rig(m) for m in models]
     rows, cols = len(FILES), len(models)
     pl = render.make_plotter((CELL[0] * cols, CELL[1] * rows), shape=(rows, cols))
@@ -63,7 +125,7 @@ def main() -> int:
             k, values = most_active(seq)
             for c, (model, rig) in enumerate(zip(models, rigs, strict=True)):
                 pl.subplot(r, c)
-                render.add_model(pl, model, vertices=rig.pose(values))
+                render.add_model(pl, model, vertices=rig.pose(values), textures=True)
                 render.set_view(pl, model, "front", zoom=1.25)
                 pl.add_text(f"{title}, frame {k}\n{model.name}", position="upper_left",
                             font_size=8, color="black")
@@ -72,6 +134,13 @@ def main() -> int:
     finally:
         pl.close()
     print(f"wrote {out}")
+    import json
+
+    table = flip_table(models, rigs)
+    path = HERE / "img" / "contact-sheet-flips.json"
+    with atomic_path(path, suffix=".json") as tmp:
+        tmp.write_text(json.dumps(table, indent=1) + "\n")
+    print(f"wrote {path}\n\n{markdown(table)}\n")
     for path in border_figures(models[1]):
         print(f"wrote {path}")
     return 0
