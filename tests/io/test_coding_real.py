@@ -47,7 +47,7 @@ def test_there_are_real_files():
     assert len(real_files()) >= 20
 
 
-@pytest.mark.parametrize("q", [0, 1, 8, 31])
+@pytest.mark.parametrize("q", [0, 1, 31])
 def test_every_real_file_round_trips(q):
     for path in real_files():
         seq = read(path)

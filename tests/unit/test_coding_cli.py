@@ -1,4 +1,5 @@
-"""``facewb encode|decode|fap-info`` on the FBA stream, end to end (subprocess)."""
+"""``facewb encode|decode|fap-info`` on the FBA stream: in process (typer's runner), and the
+error path as a user sees it (subprocess: one line on stderr, exit code 2)."""
 
 from __future__ import annotations
 
@@ -7,15 +8,28 @@ import json
 import numpy as np
 from test_cli import assert_clean_error, facewb
 from test_coding_stream import synthetic
+from typer.testing import CliRunner
 
 from workbench.animation.fapfile import read_fap, write_fap
+from workbench.cli import app
 from workbench.coding import tables
+
+
+class Result:
+    def __init__(self, res) -> None:
+        self.returncode = res.exit_code
+        self.stdout = res.stdout
+        self.stderr = ""
+
+
+def run(*args: str) -> Result:
+    return Result(CliRunner().invoke(app, list(args), catch_exceptions=False))
 
 
 def test_encode_decode_info(tmp_path):
     src = write_fap(tmp_path / "in.fap", synthetic().header, synthetic().frames)
     fba = tmp_path / "out.fba"
-    res = facewb("encode", str(src), "-o", str(fba), "--quant", "0", "--intra-every", "20",
+    res = run("encode", str(src), "-o", str(fba), "--quant", "0", "--intra-every", "20",
                  "--json")
     assert res.returncode == 0, res.stderr
     rep = json.loads(res.stdout)
@@ -25,11 +39,11 @@ def test_encode_decode_info(tmp_path):
     assert rep["n_frames"] == 60 and rep["fps"] == 25 and rep["max_error_fapu"] == 0
     assert rep["kbit_s"] == 8 * fba.stat().st_size * 25 / 60 / 1000
     back = tmp_path / "back.fap"
-    res = facewb("decode", str(fba), "-o", str(back), "--json")
+    res = run("decode", str(fba), "-o", str(back), "--json")
     assert res.returncode == 0, res.stderr
     assert json.loads(res.stdout)["n_frames"] == 60
     assert list(read_fap(back).frames) == list(read_fap(src).frames)
-    res = facewb("fap-info", str(fba), "--json")
+    res = run("fap-info", str(fba), "--json")
     info = json.loads(res.stdout)
     assert info["n_frames"] == 60 and info["fps"] == 25 and info["version"] == "fba"
     assert info["masked"] == sorted({int(k) for f in read_fap(src).frames for k in f.masked})
@@ -38,14 +52,14 @@ def test_encode_decode_info(tmp_path):
 def test_damaged_stream_errors_and_resync(tmp_path):
     src = write_fap(tmp_path / "in.fap", synthetic().header, synthetic().frames)
     fba = tmp_path / "out.fba"
-    assert facewb("encode", str(src), "-o", str(fba), "--intra-every", "10").returncode == 0
+    assert run("encode", str(src), "-o", str(fba), "--intra-every", "10").returncode == 0
     data = fba.read_bytes()
     cut = tmp_path / "cut.fba"
     cut.write_bytes(data[: len(data) // 2])
     assert_clean_error(facewb("decode", str(cut), "-o", str(tmp_path / "x.fap")),
                        "cut.fba: byte ", ", frame ")
     assert not (tmp_path / "x.fap").exists()
-    res = facewb("decode", str(cut), "-o", str(tmp_path / "x.fap"), "--resync", "--json")
+    res = run("decode", str(cut), "-o", str(tmp_path / "x.fap"), "--resync", "--json")
     assert res.returncode == 0, res.stderr
     rep = json.loads(res.stdout)
     assert rep["losses"] and 0 < rep["n_frames"] < 60

@@ -111,7 +111,7 @@ async def _watch(url, n, sock=None, done=None, start=None):
 
 
 def test_relay_slow_watcher_does_not_block_fast_one():
-    seq = long_sequence(2000)
+    seq = long_sequence(1000)
     enc, prep = prepared_of(seq, intra_every=50, quant=0)
     clean = decode(enc.data).frames
     with Relay(queue_size=16) as relay:

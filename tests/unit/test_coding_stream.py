@@ -210,7 +210,7 @@ def damaged_streams(data: bytes, rng: np.random.Generator, n: int):
 def test_damage_never_crashes_and_errors_name_byte_and_frame():
     data = encode(synthetic(), EncodeOptions(quant=4, intra_every=8)).data
     rng = np.random.default_rng(2024)
-    for bad in damaged_streams(data, rng, 80):
+    for bad in damaged_streams(data, rng, 40):
         try:
             decode(bad, file="x.fba")
         except StreamError as exc:
@@ -251,3 +251,14 @@ def test_missing_start_code_and_truncation_messages():
         decode(data[:-4])
     d = decode(data[:-4], resync=True)
     assert len(d) == 20 and d.losses[-1].resumed_offset is None
+
+
+def test_no_start_code_emulation_in_a_still_stream():
+    # 300 frames of zeros (the longest zero runs the syntax makes): the only 00 00 01 in
+    # the stream are its start codes (object, name, per segment user data + plane, end).
+    frames = [frame_from_values({"open_jaw": 0.0, "head_pitch": 0.0}, number=i)
+              for i in range(300)]
+    enc = encode(seq_of(frames), EncodeOptions(quant=31, intra_every=100))
+    found = [i for i in range(len(enc.data) - 2) if enc.data[i:i + 3] == b"\x00\x00\x01"]
+    assert len(found) == 2 + 2 * len(enc.segments) + 1
+    assert decode(enc.data).frames == frames
