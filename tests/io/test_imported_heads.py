@@ -149,3 +149,41 @@ def test_obj_texture_from_vt_and_mtl_map_kd(tmp_path):
                                          r"image 'gone\.tga', which does not exist"):
         p = read_obj(tmp_path / "m.obj").skin
     assert p.texture is None and p.texcoords is not None
+
+
+def test_calibration_keeps_textures():
+    from workbench.model import Part
+    from workbench.prepare.calibrate import calibrate
+
+    m = resolve_model("generic-a")
+    skin = m.skin
+    uv = skin.vertices[skin.faces][..., :2] / 200.0 + 0.5
+    textured = Part(skin.name, skin.vertices, skin.faces, role="skin", pivot=skin.pivot,
+                    texcoords=uv, texture="/x/face.png")
+    m = m.with_part(textured)
+    targets = {k: p * 1.05 for k, p in m.positions().items() if m.feature_points[k].bound}
+    out, _ = calibrate(m, targets)
+    assert out.skin.texture == "/x/face.png"
+    np.testing.assert_array_equal(out.skin.texcoords, uv)
+
+
+@pytest.mark.parametrize("head", [("greta_cpp", "greta_vertices.vtx"),
+                                  ("candide3", "candide3.wfm"),
+                                  ("mediapipe", "canonical_face_model.obj"),
+                                  ("eos_sfm", "sfm_reference.obj")])
+def test_every_readable_head_poses_and_plays_a_real_fap(third_party, head):
+    """Each head plays Xface joy (its most active frame) and moves its mouth corners."""
+    import warnings
+
+    from workbench.animation.fapfile import read_fap
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # MediaPipe names a missing .mtl
+        m = load_model(third_party(*head))
+    rig = build_rig(m)
+    held = read_fap(third_party("xface", "joy.fap")).values_held()
+    frame = held[int(np.argmax(np.abs(held[:, 3:]).sum(axis=1)))]
+    posed = rig.pose(frame)
+    assert all(np.isfinite(v).all() for v in posed.values())
+    d = np.linalg.norm(posed[m.skin.name] - m.skin.vertices, axis=1)
+    assert d.max() > 0.01 * m.size
