@@ -238,6 +238,16 @@ class _Loop:
             self.stop()
             raise
 
+    def serve(self, handler, host: str, port: int) -> None:
+        """Start a WebSocket server (binary messages of any size, no compression)."""
+        from websockets.asyncio.server import serve
+
+        async def make():
+            return await serve(handler, host, port, max_size=None, compression=None,
+                               close_timeout=1)
+
+        self.start(make)
+
     @property
     def port(self) -> int:
         return int(next(iter(self.server.sockets)).getsockname()[1])
@@ -305,14 +315,8 @@ class LiveReceiver:
     # lifecycle
     def start(self) -> LiveReceiver:
         """Listen (returns once the port is bound and the decoder is warm)."""
-        from websockets.asyncio.server import serve
-
         warm_up()
-        async def make():
-            return await serve(self._handler, self.host, self._port, max_size=None,
-                               compression=None, close_timeout=1)
-
-        self._loop.start(make)
+        self._loop.serve(self._handler, self.host, self._port)
         return self
 
     def watch(self, url: str) -> LiveReceiver:
@@ -489,13 +493,8 @@ class Relay:
         self.forwarded = 0
 
     def start(self) -> Relay:
-        from websockets.asyncio.server import serve
-
-        async def make():
-            return await serve(self._handler, self.host, self._port, max_size=None,
-                               compression=None, close_timeout=1)
-
-        self._loop.start(make)
+        """Listen (returns once the port is bound)."""
+        self._loop.serve(self._handler, self.host, self._port)
         return self
 
     def stop(self) -> None:
