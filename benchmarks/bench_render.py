@@ -1,58 +1,58 @@
-"""Rendering speed: frames per second of an animated ~20k-vertex face at 640x480, offscreen.
+"""Rendering speed: ``facewb animate``'s frame rate at 640x480 against bare VTK loops, offscreen.
 
-Times, in the same run and on the same skin (generic-b, 15.5k skin vertices plus
-eyeballs, teeth and tongue; optionally subdivided towards 20k+):
+Times, in the same run, on generic-b (15.5k skin vertices plus eyeballs, teeth and tongue):
 
-- ``workbench`` animation loop: pose the rig for a frame, update the meshes' points in
-  place, render and read the image back (what ``facewb animate`` does per frame);
-- baseline: a bare PyVista plotter re-rendering one static sphere of the same vertex count
-  and reading the image back (the floor set by VTK/Mesa on this machine);
+- ``workbench animate``: :func:`workbench.view.render.animate` writing an MP4 of the
+  frames (pose the rig, update the meshes' points in place, render with FXAA, read the
+  image back, encode with H.264: everything ``facewb animate`` does per frame);
+- ``bare VTK, no MSAA``: a plain PyVista plotter re-rendering one static sphere of the
+  same vertex count and reading the image back, multisampling off (the floor set by
+  VTK/Mesa on this machine);
+- ``bare VTK, MSAA``: the same with PyVista's default multisampling (8 samples), the
+  quality of the stills.
 
-and prints ms/frame, frames per second and the ratio workbench / baseline.
+and prints ms/frame, frames per second and the ratios. Goal: animate >= 30 fps at 640x480
+on an idle 2-core machine. The load average is printed before and after: the machine is
+shared.
 
-    python benchmarks/bench_render.py [--frames 60] [--size 640x480]
+    python benchmarks/bench_render.py [--frames 120] [--size 640x480]
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import tempfile
 import time
+from pathlib import Path
 
 os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
 
 import numpy as np  # noqa: E402
 import pyvista as pv  # noqa: E402
 
-from workbench import render  # noqa: E402
 from workbench.animation.fap import frame_from_values  # noqa: E402
 from workbench.animation.rig import build_rig  # noqa: E402
 from workbench.datasets import resolve_model  # noqa: E402
+from workbench.view import render  # noqa: E402
 
 
-def time_workbench(model, frames, size) -> float:
-    rig = build_rig(model)
-    pl = render.make_plotter(size)
-    try:
-        meshes = render.add_model(pl, model)
-        render.set_view(pl, model, "front")
-        render.snapshot(pl)  # warm-up: first render compiles shaders
+def time_animate(rig, frames, size) -> float:
+    """Seconds per frame of :func:`render.animate` to an MP4 (after a short warm-up run)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        render.animate(rig, frames[:5], Path(tmp) / "warm.mp4", size=size, progress=False)
         t = time.perf_counter()
-        for f in frames:
-            posed = rig.pose(f)
-            for name, mesh in meshes.items():
-                mesh.points = posed[name]
-            pl.render()
-            render.snapshot(pl)
+        render.animate(rig, frames, Path(tmp) / "out.mp4", size=size, progress=False)
         return (time.perf_counter() - t) / len(frames)
-    finally:
-        pl.close()
 
 
-def time_baseline(n_vertices: int, n_frames: int, size) -> float:
+def time_bare(n_vertices: int, n_frames: int, size, multi_samples: int | None) -> float:
+    """Seconds per frame of render + read-back of a static sphere of ``n_vertices``."""
     res = int(np.sqrt(n_vertices / 2))
     sphere = pv.Sphere(theta_resolution=2 * res, phi_resolution=res)
     pl = pv.Plotter(off_screen=True, window_size=list(size))
+    if multi_samples is not None:
+        pl.ren_win.SetMultiSamples(multi_samples)  # before the first render
     try:
         pl.add_mesh(sphere, smooth_shading=True)
         pl.screenshot(return_img=True)
@@ -67,25 +67,30 @@ def time_baseline(n_vertices: int, n_frames: int, size) -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--frames", type=int, default=60)
+    ap.add_argument("--frames", type=int, default=120)
     ap.add_argument("--size", default="640x480")
     args = ap.parse_args()
+    print("load average (1, 5, 15 min): {:.2f} {:.2f} {:.2f}".format(*os.getloadavg()))
     size = render.parse_size(args.size)
     model = resolve_model("generic-b")
+    rig = build_rig(model)
     n = sum(p.n_vertices for p in model.parts.values())
     frames = [frame_from_values({"open_jaw": 400 * np.sin(k / 5) ** 2,
                                  "raise_l_cornerlip": 200 * np.sin(k / 7),
                                  "raise_r_cornerlip": 200 * np.sin(k / 7),
                                  "head_yaw": 8000 * np.sin(k / 11)}, number=k)
               for k in range(args.frames)]
-    wb = time_workbench(model, frames, size)
-    base = time_baseline(n, args.frames, size)
+    wb = time_animate(rig, frames, size)
+    bare = time_bare(n, args.frames, size, 0)
+    msaa = time_bare(n, args.frames, size, None)
     print(f"{model.name}: {model.skin.n_vertices} skin vertices, {n} in all parts, "
           f"{size[0]}x{size[1]}, {args.frames} frames")
-    print(f"  workbench animate loop : {wb * 1e3:7.1f} ms/frame  {1 / wb:6.1f} fps")
-    print(f"  baseline static sphere : {base * 1e3:7.1f} ms/frame  {1 / base:6.1f} fps"
-          f"  ({n} vertices)")
-    print(f"  ratio workbench / baseline: {wb / base:.2f}")
+    print(f"  workbench animate (MP4)   : {wb * 1e3:7.1f} ms/frame  {1 / wb:6.1f} fps")
+    print(f"  bare VTK loop, no MSAA    : {bare * 1e3:7.1f} ms/frame  {1 / bare:6.1f} fps"
+          f"  ratio animate / bare {wb / bare:.2f}")
+    print(f"  bare VTK loop, MSAA ({pv.global_theme.multi_samples}x)  : {msaa * 1e3:7.1f} "
+          f"ms/frame  {1 / msaa:6.1f} fps  ratio animate / MSAA {wb / msaa:.2f}")
+    print("load average (1, 5, 15 min): {:.2f} {:.2f} {:.2f}".format(*os.getloadavg()))
 
 
 if __name__ == "__main__":

@@ -548,6 +548,13 @@ def animate(
         raise WorkbenchError(f"{output}: exists and is not a folder (PNG frames go in a folder)")
     model = rig.model
     pl = make_plotter(size)
+    # Frames at video rate: multisampling is most of a frame's cost on Mesa's llvmpipe
+    # (15 ms without, 55 ms with 4 samples at 640x480); FXAA smooths the edges for a
+    # fraction of that. Stills keep the plotter's multisampling. (VTK's own switch:
+    # PyVista's enable_anti_aliasing("fxaa") falls back to costly SSAA under EGL.)
+    pl.ren_win.SetMultiSamples(0)
+    for ren in pl.renderers:
+        ren.UseFXAAOn()
     try:
         meshes = add_model(pl, model, textures=True)
         set_view(pl, model, view)
@@ -569,28 +576,64 @@ def animate(
                 with atomic_path(output) as tmp:
                     writer = imageio_ffmpeg.write_frames(
                         str(tmp), size, fps=fps, codec="libx264", pix_fmt_out="yuv420p",
-                        macro_block_size=1, output_params=["-loglevel", "error"],
+                        macro_block_size=1,
+                        output_params=["-loglevel", "error", "-preset", "veryfast"],
                     )
                     writer.send(None)
                     try:
-                        for img in images():
-                            writer.send(np.ascontiguousarray(img))
-                            bar.advance(task)
+                        _overlapped(images(), lambda k, img: writer.send(img),
+                                    lambda: bar.advance(task))
                     finally:
                         writer.close()
             else:
                 output.parent.mkdir(parents=True, exist_ok=True)
                 tmp = Path(tempfile.mkdtemp(prefix=f".{output.name}.", dir=output.parent))
                 try:
-                    for k, img in enumerate(images()):
-                        write_png(img, tmp / f"frame_{k:05d}.png")
-                        bar.advance(task)
+                    _overlapped(images(), lambda k, img: write_png(img, tmp / f"frame_{k:05d}.png"),
+                                lambda: bar.advance(task))
                     _replace_frames(tmp, output)
                 finally:
                     shutil.rmtree(tmp, ignore_errors=True)
     finally:
         pl.close()
     return output
+
+
+def _overlapped(images: Iterable[np.ndarray], write, advance, depth: int = 4) -> None:
+    """Write each image (``write(k, image)``) in a second thread while the next renders.
+
+    Encoding (the pipe to ffmpeg, or PNG compression) then overlaps rendering instead of
+    following it, so both cores work. At most ``depth`` frames wait; an error on either
+    side stops both and is raised here.
+    """
+    import queue
+    import threading
+
+    todo: queue.Queue = queue.Queue(maxsize=depth)
+    failed: list[BaseException] = []
+
+    def drain() -> None:
+        while (item := todo.get()) is not None:
+            if failed:
+                continue  # keep draining so the renderer never blocks on a full queue
+            try:
+                write(*item)
+            except BaseException as exc:  # handed to the rendering thread
+                failed.append(exc)
+
+    worker = threading.Thread(target=drain, name="frame-writer", daemon=True)
+    worker.start()
+    try:
+        for k, img in enumerate(images):
+            if failed:
+                break
+            todo.put((k, np.ascontiguousarray(img)))
+            advance()
+    finally:
+        todo.put(None)
+        worker.join()
+    if failed:
+        raise failed[0]
 
 
 def _replace_frames(new: Path, output: Path) -> None:
