@@ -197,7 +197,7 @@ def encode_block(out, pos, index, models, cum, off, n, shift):
 
 
 # -- decoder ---------------------------------------------------------------------------
-# sd = [low, high, value, p]; bits beyond `end` read as 0
+# bits beyond `end` read as 0
 
 
 @nb.njit(cache=True, inline="always")
@@ -206,11 +206,7 @@ def _bit(bits, p, end):
 
 
 @nb.njit(cache=True, inline="always")
-def _narrow(sd, bits, end, c_hi, c_lo, tot):
-    low = sd[0]
-    high = sd[1]
-    value = sd[2]
-    p = sd[3]
+def _narrow(low, high, value, p, bits, end, c_hi, c_lo, tot):
     rng = high - low + 1
     high = low + rng * c_hi // tot - 1
     low = low + rng * c_lo // tot
@@ -231,19 +227,17 @@ def _narrow(sd, bits, end, c_hi, c_lo, tot):
         high = 2 * high + 1
         value = 2 * value + _bit(bits, p, end)
         p += 1
-    sd[0] = low
-    sd[1] = high
-    sd[2] = value
-    sd[3] = p
+    return low, high, value, p
 
 
 @nb.njit(cache=True, inline="always")
-def _decode_symbol(sd, bits, end, cum, off, n, shift, m):
+def _decode_symbol(low, high, value, p, bits, end, cum, off, n, shift, m):
+    # The decoder state travels as scalars (no per-block array): this is the hot loop.
     o = off[m]
     nm = n[m]
     tot = cum[o]
-    rng = sd[1] - sd[0] + 1
-    t = ((sd[2] - sd[0] + 1) * tot - 1) // rng
+    rng = high - low + 1
+    t = ((value - low + 1) * tot - 1) // rng
     lo = 0
     hi = nm - 1
     while lo < hi:
@@ -253,16 +247,17 @@ def _decode_symbol(sd, bits, end, cum, off, n, shift, m):
         else:
             hi = mid
     k = lo
-    _narrow(sd, bits, end, cum[o + k], cum[o + k + 1], tot)
+    low, high, value, p = _narrow(low, high, value, p, bits, end, cum[o + k], cum[o + k + 1],
+                                  tot)
     _update(cum, o, nm, k)
     index = k
     for _ in range(shift[m]):
-        rng = sd[1] - sd[0] + 1
-        t = ((sd[2] - sd[0] + 1) * 2 - 1) // rng
+        rng = high - low + 1
+        t = ((value - low + 1) * 2 - 1) // rng
         bit = 0 if t >= 1 else 1
-        _narrow(sd, bits, end, 2 - bit, 1 - bit, 2)
+        low, high, value, p = _narrow(low, high, value, p, bits, end, 2 - bit, 1 - bit, 2)
         index = 2 * index + bit
-    return index
+    return index, low, high, value, p
 
 
 @nb.njit(cache=True)
@@ -275,17 +270,16 @@ def decode_block(bits, pos, end, models, cum, off, n, shift, out):
         The position after the block (after its two flush bits), or -1 when the block runs
         past ``end`` (a truncated stream).
     """
-    sd = np.empty(4, dtype=np.int64)
-    sd[0] = 0
-    sd[1] = TOP
     v = 0
     for i in range(16):
         v = 2 * v + _bit(bits, pos + i, end)
-    sd[2] = v
-    sd[3] = pos + 16
+    low = 0
+    high = TOP
+    p = pos + 16
     for j in range(len(models)):
-        out[j] = _decode_symbol(sd, bits, end, cum, off, n, shift, models[j])
-    after = sd[3] - 16 + FLUSH_BITS
+        out[j], low, high, v, p = _decode_symbol(low, high, v, p, bits, end, cum, off, n,
+                                                 shift, models[j])
+    after = p - 16 + FLUSH_BITS
     if after > end:
         return -1
     return after
