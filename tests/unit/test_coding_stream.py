@@ -262,3 +262,50 @@ def test_no_start_code_emulation_in_a_still_stream():
     found = [i for i in range(len(enc.data) - 2) if enc.data[i:i + 3] == b"\x00\x00\x01"]
     assert len(found) == 2 + 2 * len(enc.segments) + 1
     assert decode(enc.data).frames == frames
+
+
+def test_hand_built_mask_type_2_interpolates_the_mirror():
+    # Group 2 with mask type 2 (interpolate) sending only stretch_l_cornerlip (FAP 6): the
+    # decoder must fill stretch_r_cornerlip (FAP 7) from it. Table range: FAP 6 (QP 2) I
+    # [-600, 600] -> at fap_quant 31 levels [-20, 20] (41 symbols). Level 20 = index 40:
+    # [0, 65536//41 - 1 = 1597] -> "0" x 5 to [0, 51135]; flush "01". Value 20 x 2 x 31.
+    none = "1" + "00"
+    payload = "".join([
+        "1", "01", "0", "0", "0", "11111",
+        none,  # group 1
+        "1", "10", "0001000000000000",  # group 2: type 2, FAP 6 only
+        none * 8,
+        "0", "0", "0000",
+        "00000" + "01",
+        "0",
+    ])
+    payload += "1" * (-len(payload) % 8)
+    d = decode(start_code(0xBA) + start_code(0xBB) + to_bytes(payload) + start_code(0xB1))
+    assert d.values[0, 6] == d.values[0, 7] == 1240.0
+    assert d.mask[0, 6] and d.mask[0, 7] and not d.mask[0, 53]
+    assert d.mask[0].sum() == 2  # no other FAP of the group has a source
+
+
+def test_interpolation_rule_order():
+    from workbench.coding.tables import interpolation_source
+
+    def sent(*faps):
+        m = np.zeros(69, dtype=bool)
+        m[list(faps)] = True
+        return m
+
+    assert interpolation_source(7, sent(6, 54)) == 6  # the mirror first
+    assert interpolation_source(54, sent(7, 6)) == 7  # then the inner/outer counterpart
+    assert interpolation_source(54, sent(6)) == 6  # then the counterpart's mirror
+    assert interpolation_source(3, sent(4, 5)) is None  # open_jaw has neither: hold
+
+
+def test_frame_rate_fields():
+    from workbench.coding.fba import fps_of, frame_rate_fields
+
+    assert frame_rate_fields(25) == (25, 0, 0)
+    assert frame_rate_fields(12.5) == (12, 8, 0)
+    assert frame_rate_fields(30000 / 1001) == (30, 0, 1)  # NTSC
+    assert fps_of(*frame_rate_fields(30000 / 1001)) == pytest.approx(30000 / 1001)
+    with pytest.raises(ValueError):
+        frame_rate_fields(7.3)
