@@ -7,6 +7,11 @@ height field with a slit mouth, eye holes, eyeballs, teeth and tongue) generated
 the library's visemes and expressions with some low-level FAPs and head and eye
 rotations on top.
 
+Build: ``build_rig`` from scratch (rig cache off, best of 2) and from the rig cache
+(a temporary cache folder), next to the floor measured in the same run — one
+``sibson_coordinates`` call on all skin vertices with all the rig's sites — as a ratio.
+Goal (idle 2-core machine): generic-b <= 0.3 s, the 96k-vertex face (0.45 mm) <= 1 s.
+
 Per frame it times, in the same run:
 
 - ``rig.pose(motion)``: the sparse product ``V + W @ D`` plus the rigid part
@@ -29,7 +34,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import time
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -42,6 +47,7 @@ from timing import best_of  # noqa: E402
 
 from workbench.animation.fap import ExpressionParam, VisemeParam, frame_from_values, iter_held  # noqa: E402
 from workbench.animation.rig import build_rig  # noqa: E402
+from workbench.geometry.sibson import sibson_coordinates  # noqa: E402
 
 
 def frames(n: int, seed: int = 0):
@@ -67,9 +73,14 @@ def play(fn, items) -> None:
 
 
 def bench(model, held, label: str) -> None:
-    t = time.perf_counter()
+    os.environ["FACEWB_CACHE"] = "off"
     rig = build_rig(model)
-    build = time.perf_counter() - t
+    build = best_of(lambda: build_rig(model), repeat=2)
+    floor = best_of(lambda: sibson_coordinates(rig.sites, model.skin.vertices), repeat=3)
+    with tempfile.TemporaryDirectory() as tmp:
+        os.environ.update(FACEWB_CACHE="on", FACEWB_CACHE_DIR=tmp)
+        build_rig(model)  # writes the entry
+        cached = best_of(lambda: build_rig(model), repeat=3)
     n = model.skin.n_vertices
     motions = [rig.motion(f) for f in held]
     V = model.skin.vertices
@@ -96,7 +107,11 @@ def bench(model, held, label: str) -> None:
     total = sum(p.n_vertices for p in model.parts.values())
     print(f"\n{label}: {n} skin vertices ({total} in all parts), "
           f"W nnz {rig.W.nnz} ({rig.W.nnz / n:.1f} per vertex)")
-    print(f"  build_rig                      {build:8.2f} s")
+    print(f"  build_rig (no cache)           {build:8.3f} s   "
+          f"ratio {build / floor:5.1f}x the floor")
+    print(f"  floor: one sibson_coordinates  {floor:8.3f} s   "
+          f"({len(rig.sites)} sites, {n} queries)")
+    print(f"  build_rig from the rig cache   {cached:8.3f} s")
     print(f"  pose(motion)   per frame       {1e3 * t_motion:8.3f} ms  "
           f"ratio dense/pose {t_dense / t_motion:5.1f}x, loop/pose {t_naive / t_motion:5.0f}x")
     print(f"  pose(frame)    per frame       {1e3 * t_frame:8.3f} ms  (incl. FAP arithmetic)")
@@ -115,13 +130,15 @@ def main() -> None:
     args = ap.parse_args()
     print("load average (1, 5, 15 min): {:.2f} {:.2f} {:.2f}".format(*os.getloadavg()))
     held = frames(args.frames)
+    os.environ["FACEWB_CACHE"] = "off"
     build_rig(slit_face(4.0))  # warm up (numba kernel load)
     try:
         from workbench.datasets import resolve_model
 
-        bench(resolve_model("generic-b"), held, "generic-b")
-    except Exception as exc:  # the dataset is optional for this script
-        print(f"generic-b skipped: {exc}")
+        for name in ("generic-a", "generic-b"):
+            bench(resolve_model(name), held, name)
+    except ImportError as exc:  # the datasets are optional for this script
+        print(f"generic faces skipped: {exc}")
     for h in args.sizes:
         bench(slit_face(h, "alt"), held, f"slit face at {h} mm")
     print("\nload average (1, 5, 15 min): {:.2f} {:.2f} {:.2f}".format(*os.getloadavg()))
