@@ -187,3 +187,20 @@ def test_every_readable_head_poses_and_plays_a_real_fap(third_party, head):
     assert all(np.isfinite(v).all() for v in posed.values())
     d = np.linalg.norm(posed[m.skin.name] - m.skin.vertices, axis=1)
     assert d.max() > 0.01 * m.size
+
+
+def test_obj_round_trip_keeps_textures_and_follows(song, tmp_path):
+    import dataclasses
+
+    from workbench.io.meshfile import read_obj, write_obj
+
+    m, _ = song
+    lash = dataclasses.replace(m.parts[SONG_LASHES[0]], follows="rigid")
+    m = m.with_part(lash)
+    write_obj(m, tmp_path / "s.obj")
+    back = read_obj(tmp_path / "s.obj")
+    for name, p in m.parts.items():
+        q = back.parts[name]
+        assert q.texture == p.texture and q.follows == p.follows, name
+        np.testing.assert_array_equal(q.texcoords, p.texcoords)
+        np.testing.assert_array_equal(q.faces, p.faces)

@@ -548,9 +548,15 @@ def _build_obj(path: Path, obj: _Obj) -> FaceModel:
                 pivot = _meta_float3(path, line, f["pivot"], "pivot")
             if "color" in f:
                 color = tuple(_meta_float3(path, line, f["color"], "color"))
+            if f.get("texture") and texcoords is not None:  # written by write_obj
+                texture = f["texture"]
+            follows = f.get("follows") or None
+        else:
+            follows = None
         try:
             parts.append(Part(name, Vp, Fp, role=role, pivot=pivot, color=color,
-                              vertex_colors=colors, texcoords=texcoords, texture=texture))
+                              vertex_colors=colors, texcoords=texcoords, texture=texture,
+                              follows=follows))
         except ModelError as e:
             raise ParseError(path, None, "a consistent part", str(e)) from None
     units = obj.meta_model.get("units", "unknown")
@@ -1195,8 +1201,10 @@ def write_obj(model: FaceModel, path: str | PathLike[str]) -> None:
     ----------
     model
         Parts are written in order; vertices with :func:`repr` floats (model
-        units), vertex colours as ``v x y z r g b``, roles, pivots, colours,
-        the model name and units in ``facewb-meta`` comments.
+        units), vertex colours as ``v x y z r g b``, texture coordinates as one
+        ``vt`` per triangle corner (faces ``v/vt``), roles, pivots, colours,
+        texture image paths, ``follows``, the model name and units in
+        ``facewb-meta`` comments.
     path
         Destination ``.obj``.
 
@@ -1219,8 +1227,13 @@ def write_obj(model: FaceModel, path: str | PathLike[str]) -> None:
             _f(c) for c in p.pivot)
         if p.color is not None:
             entry += " color=" + ",".join(_f(c) for c in p.color)
+        if p.texture is not None:
+            entry += f" texture={_enc(p.texture)}"
+        if p.follows is not None:
+            entry += f" follows={p.follows}"
         lines.append(entry)
     base = 1
+    base_vt = 1
     for p in model.parts.values():
         lines.append(f"o {p.name}")
         if p.vertex_colors is not None:
@@ -1230,7 +1243,14 @@ def write_obj(model: FaceModel, path: str | PathLike[str]) -> None:
                                                           strict=True))
         else:
             lines.extend(f"v {_f(a)} {_f(b)} {_f(c)}" for a, b, c in p.vertices.tolist())
-        lines.extend(f"f {a + base} {b + base} {c + base}" for a, b, c in p.faces.tolist())
+        if p.texcoords is None:
+            lines.extend(f"f {a + base} {b + base} {c + base}" for a, b, c in p.faces.tolist())
+        else:  # one vt per triangle corner, in face order (exact, seams kept)
+            lines.extend(f"vt {_f(u)} {_f(v)}" for u, v in p.texcoords.reshape(-1, 2).tolist())
+            lines.extend(
+                f"f {a + base}/{3 * k + base_vt} {b + base}/{3 * k + 1 + base_vt} "
+                f"{c + base}/{3 * k + 2 + base_vt}" for k, (a, b, c) in enumerate(p.faces.tolist()))
+            base_vt += 3 * p.n_faces
         base += p.n_vertices
     with atomic_write(path, "w", encoding="utf-8", newline="\n") as fh:
         fh.write("\n".join(lines) + "\n")
