@@ -114,6 +114,12 @@ def speed(seq: FapSequence, repeat: int, quant: int = 8) -> dict:
     n = len(frames)
     t_enc = best_of(lambda: encode(big, opts))
     t_dec = best_of(lambda: decode(enc.data))
+    # CPU time too: on a shared machine wall clock mostly measures the other processes
+    cpu = []
+    for _ in range(3):
+        c = time.process_time()
+        decode(enc.data)
+        cpu.append(time.process_time() - c)
     t_obj = best_of(lambda: decode(enc.data).frames, repeat=1)
     with tempfile.TemporaryDirectory() as tmp:
         path = write_fap(Path(tmp) / "big.fap", big.header, frames)
@@ -122,6 +128,7 @@ def speed(seq: FapSequence, repeat: int, quant: int = 8) -> dict:
         t_gunzip = best_of(lambda: gzip.decompress(gz))
     return {"frames": n, "faps_per_frame": int(frames[0].mask[3:].sum()), "quant": quant,
             "encode_frames_s": n / t_enc, "decode_frames_s": n / t_dec,
+            "decode_cpu_frames_s": n / min(cpu),
             "decode_to_fapframes_frames_s": n / t_obj, "read_fap_text_frames_s": n / t_text,
             "gunzip_text_frames_s": n / t_gunzip}
 
@@ -145,11 +152,12 @@ def main() -> None:
                                seq.header.fps or 25.0))
     print_rates(rows)
     t = time.perf_counter()
-    sp = speed(read(SHARED / "data" / "third_party" / "xface" / "joy.fap"), 1000)
+    sp = speed(read(SHARED / "data" / "third_party" / "xface" / "joy.fap"), 500)
     print(f"\nspeed on xface/joy.fap x 1000 ({sp['frames']} frames, {sp['faps_per_frame']} FAPs "
           f"per frame, fap_quant {sp['quant']}), frames/s:")
     base = sp["read_fap_text_frames_s"]
-    for k in ("encode_frames_s", "decode_frames_s", "decode_to_fapframes_frames_s",
+    for k in ("encode_frames_s", "decode_frames_s", "decode_cpu_frames_s",
+              "decode_to_fapframes_frames_s",
               "read_fap_text_frames_s", "gunzip_text_frames_s"):
         print(f"  {k:32s} {sp[k]:12.0f}   x{sp[k] / base:7.2f} vs read_fap of the text")
     print(f"(speed part took {time.perf_counter() - t:.1f} s; load average now "
