@@ -309,3 +309,19 @@ def test_frame_rate_fields():
     assert fps_of(*frame_rate_fields(30000 / 1001)) == pytest.approx(30000 / 1001)
     with pytest.raises(ValueError):
         frame_rate_fields(7.3)
+
+
+def test_random_payloads_after_start_codes():
+    # Garbage behind valid start codes reaches the intra header parser, the range fields and
+    # the arithmetic decoder with arbitrary values: only StreamError may come out.
+    rng = np.random.default_rng(99)
+    for _ in range(80):
+        payload = rng.integers(0, 256, size=int(rng.integers(0, 120)), dtype=np.uint8)
+        payload[0:1] |= 0x80  # is_intra = 1, so the header is parsed
+        data = (start_code(0xBA) + start_code(0xBB) + payload.tobytes().replace(
+            b"\x00\x00\x01", b"\x00\x01\x01") + start_code(0xB1))
+        try:
+            d = decode(data)
+            assert len(d.frames) == len(d)
+        except StreamError as exc:
+            assert ", frame " in str(exc)
