@@ -22,7 +22,7 @@ import numpy as np
 from workbench.animation.fap import FapFrame, frame_from_values
 from workbench.datasets import resolve_model
 from workbench.model import FaceModel
-from workbench.view.plugin import Layer, available, load_plugin, run_plugin
+from workbench.view.plugin import Layer, catalogue, load_plugin, run_plugin
 from workbench.view.session import Session
 
 
@@ -73,8 +73,11 @@ class Workbench:
 
     @staticmethod
     def plugins() -> list[str]:
-        """Names of the plugins that load."""
-        return [e.name for e, p, _ in available() if p is not None]
+        """Names of the declared plugins, read from their manifests (nothing imported).
+
+        A plugin no manifest describes is imported to read it, and left out if it fails.
+        """
+        return [e.name for e, info, _ in catalogue() if info is not None]
 
     # -- plugins -----------------------------------------------------------
     def layer(self, plugin: str, **params: Any) -> Layer:
