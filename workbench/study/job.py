@@ -232,6 +232,8 @@ def _describe(exc: BaseException) -> str:
 
 
 _RIGS: dict[tuple, Any] = {}
+#: Rigs a process keeps (a study's renders need every method on every model).
+RIGS_KEPT = 64
 
 
 def rig_for(spec: str, method: str, params: Mapping[str, Any]):
@@ -240,7 +242,7 @@ def rig_for(spec: str, method: str, params: Mapping[str, Any]):
 
     key = (spec, method, tuple(sorted(params.items())))
     if key not in _RIGS:
-        if len(_RIGS) > 16:
+        if len(_RIGS) >= RIGS_KEPT:
             _RIGS.pop(next(iter(_RIGS)))
         _RIGS[key] = methods.build(load(spec), method, **params)
     return _RIGS[key]
@@ -469,7 +471,7 @@ def run_units(calls: Sequence[Call], scheduler: str = "local", cache: Cache | No
                 cache.put(c.key, out[c.key])
                 bar.advance(task)
             return out
-        with _client(scheduler, client) as cl:
+        with dask_client(scheduler, client) as cl:
             from distributed import as_completed
 
             futures = {cl.submit(c.fn, *c.args, key=f"{c.key}-{time.time_ns()}", pure=False): c
@@ -501,15 +503,20 @@ class _progress:
         return self.bar.__exit__(*exc)
 
 
-class _client:
-    """A distributed client on a LocalCluster or a given scheduler, closed afterwards."""
+class dask_client:
+    """A distributed client on a LocalCluster or a given scheduler, closed afterwards.
+
+    ``with dask_client("local") as client:`` gives a client (``None`` for ``"inprocess"``);
+    pass it to :func:`run_units` calls so that one cluster serves a whole study and its
+    workers keep their loaded models and rigs for the renders.
+    """
 
     def __init__(self, scheduler: str, given: Any = None) -> None:
         self.scheduler, self.given = scheduler, given
         self.cluster = self.client = None
 
     def __enter__(self):
-        if self.given is not None:
+        if self.given is not None or self.scheduler == "inprocess":
             return self.given
         from distributed import Client, LocalCluster
 

@@ -242,8 +242,8 @@ def write_report(result: StudyResult, out: str | Path, scheduler: str = "local",
     specs = [(k, result.models[k].spec) for k in result.plan.models
              if result.models[k].status == "ok"]
     calls = []
-    for f in faps:
-        for m in method_order(list(result.plan.methods)):
+    for m in method_order(list(result.plan.methods)):  # method-major: a worker reuses rigs
+        for f in faps:
             name, params = method_call(result.plan, m)
             calls.append(job.Call(f"render-fap-{f}-{_safe(m)}", render_unit,
                                   (name, params, specs, f, result.plan.value),
