@@ -55,12 +55,15 @@ class LiveView:
         Frames received but never shown (a newer one arrived before the page took them).
     started
         ``time.monotonic()`` of the first frame shown (``None`` before).
+    draw_ms
+        Time the page took to pose, draw and send the last picture (ms; set by the caller).
     """
 
     receiver: object
     shown: int = 0
     skipped: int = 0
     started: float | None = None
+    draw_ms: float | None = None
     _last: FapFrame | None = field(default=None, repr=False)
 
     def poll(self, received: int | None = None) -> FapFrame | None:
@@ -100,7 +103,8 @@ def stats_line(stats: LiveStats, view: LiveView | None = None) -> dict:
         frames that could not be decoded), ``kbit_s`` (received bit rate over the
         receiver's window), ``latency_ms`` (receive minus send time of the newest frame;
         on one machine), ``latency_ms_mean``, ``frame`` (its number), ``name``, ``fps``
-        (the stream's), and with ``view``: ``shown``, ``skipped`` and ``shown_fps``.
+        (the stream's), and with ``view``: ``shown``, ``skipped``, ``shown_fps`` and
+        ``draw_ms``.
     """
     def r1(x):
         return None if x is None else round(float(x), 1)
@@ -110,5 +114,6 @@ def stats_line(stats: LiveStats, view: LiveView | None = None) -> dict:
            "latency_ms": r1(stats.latency_ms), "latency_ms_mean": r1(stats.latency_ms_mean),
            "frame": stats.last_number, "name": stats.name, "fps": stats.fps}
     if view is not None:
-        out.update(shown=view.shown, skipped=view.skipped, shown_fps=round(view.shown_fps(), 1))
+        out.update(shown=view.shown, skipped=view.skipped, shown_fps=round(view.shown_fps(), 1),
+                   draw_ms=r1(view.draw_ms))
     return out

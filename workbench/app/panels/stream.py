@@ -111,7 +111,9 @@ class StreamPanel(Panel):
             if frame is not None or now - last_stats >= STATS_S:
                 with s:
                     if frame is not None:
+                        t = time.perf_counter()
                         self.show(frame)
+                        self.view.draw_ms = 1e3 * (time.perf_counter() - t)
                     s[STATS] = stats_line(stats, self.view)
                 last_stats = now
             await asyncio.sleep(POLL_S)
@@ -157,4 +159,5 @@ class StreamPanel(Panel):
                      f"shown <span id='stream-shown'>{{{{ {st}.shown }}}}</span> "
                      f"({{{{ {st}.shown_fps }}}} frames/s), skipped "
                      f"<span id='stream-skipped'>{{{{ {st}.skipped }}}}</span>")
-            html.Div(f"frame <span id='stream-frame'>{{{{ {st}.frame ?? '–' }}}}</span>")
+            html.Div(f"frame <span id='stream-frame'>{{{{ {st}.frame ?? '–' }}}}</span>"
+                     f" · picture drawn and sent in {{{{ {st}.draw_ms ?? '–' }}}} ms")
