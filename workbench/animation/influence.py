@@ -547,8 +547,13 @@ def exclude_masked_sites(S: sp.csc_matrix, factors: np.ndarray, moving: np.ndarr
     member, t0, t1 = threshold_intervals(Fp)
     # The diagram of threshold t in (t0, t1) leaves out the pool sites with f <= t0.
     gone = Fp[member] <= t0[:, None]
-    keys, subset = np.unique(np.packbits(gone, axis=1), axis=0, return_inverse=True)
-    left_out = [pool[np.unpackbits(k, count=len(pool)).astype(bool)] for k in keys]
+    if len(pool) < 63:  # one integer per set: a 1-D unique, many times faster than rows
+        bits = np.left_shift(1, np.arange(len(pool), dtype=np.int64))
+        keys, subset = np.unique(gone @ bits, return_inverse=True)
+        left_out = [pool[(k & bits) != 0] for k in keys]
+    else:
+        keys, subset = np.unique(np.packbits(gone, axis=1), axis=0, return_inverse=True)
+        left_out = [pool[np.unpackbits(k, count=len(pool)).astype(bool)] for k in keys]
     r = rows[member]
     Sg = sibson_coordinates_without(sites, V[r], left_out, subset.ravel()).tocoo()
     qr, c = r[Sg.row], Sg.col.astype(np.int64)
