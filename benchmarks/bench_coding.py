@@ -152,9 +152,10 @@ def main() -> None:
                                seq.header.fps or 25.0))
     print_rates(rows)
     t = time.perf_counter()
-    sp = speed(read(SHARED / "data" / "third_party" / "xface" / "joy.fap"), 500)
-    print(f"\nspeed on xface/joy.fap x 1000 ({sp['frames']} frames, {sp['faps_per_frame']} FAPs "
-          f"per frame, fap_quant {sp['quant']}), frames/s:")
+    repeat = 500
+    sp = speed(read(SHARED / "data" / "third_party" / "xface" / "joy.fap"), repeat)
+    print(f"\nspeed on xface/joy.fap x {repeat} ({sp['frames']} frames, "
+          f"{sp['faps_per_frame']} FAPs per frame, fap_quant {sp['quant']}), frames/s:")
     base = sp["read_fap_text_frames_s"]
     for k in ("encode_frames_s", "decode_frames_s", "decode_cpu_frames_s",
               "decode_to_fapframes_frames_s",
