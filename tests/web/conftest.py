@@ -111,9 +111,9 @@ def start_server(args: list[str], log: Path, url: str | None = None):
 def server_url(browser, workdir, tmp_path_factory):
     """URL of a web workbench on generic-a (started after the browser check, so it skips first)."""
     log = tmp_path_factory.mktemp("server") / "server.log"
-    yield from (url for url, _ in start_server(
-        ["generic-a", "--no-token", "--workdir", str(workdir), "--log", str(log.with_suffix(".wb.log"))],
-        log))
+    args = ["generic-a", "--no-token", "--workdir", str(workdir),
+            "--log", str(log.with_suffix(".wb.log"))]
+    yield from (url for url, _ in start_server(args, log))
 
 
 @pytest.fixture

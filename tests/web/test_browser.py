@@ -131,8 +131,8 @@ def test_sliders_show_the_timelines_held_values(page, tmp_path):
     # moving a slider edits from the shown values (back to the sliders' frame) ...
     thumb = page.locator(".v-slider:has(#fap-slider-49) .v-slider-thumb")
     thumb.focus()
-    thumb.press("Home")
-    _wait_for_slider(page, 49, -1860)
+    thumb.press("Home")  # rotations reach past the coded range (issue 18 item 11)
+    _wait_for_slider(page, 49, -78540)
     wait_for_change(page, turned)
     assert _slider_value(page, 48) == "600"
     # ... and stepping shows the timeline's frame again, sliders included

@@ -11,6 +11,13 @@ on the event loop, and published on the remote view's image topic
 and, finding the JPEG not ready, re-checks 0.5 s later: that wait was most of
 the 0.6-0.8 s a slider move took to show (issue 18). Camera drags and resizes
 still go through trame-vtk's path.
+
+Flow control: the page tells the server when it shows a picture (a script
+watching the view's ``<img>``, the ``picture_shown`` trigger). While a picture
+is on its way, a new request only marks the view out of date, and the latest
+state is drawn when the page has taken the previous picture; so a page that
+cannot keep up gets fewer pictures, never a queue of old ones (playback asks
+:attr:`SceneView.busy` before showing the next frame).
 """
 
 from __future__ import annotations
@@ -20,6 +27,16 @@ from typing import TYPE_CHECKING, Any
 
 #: JPEG quality of the pictures sent (0-100).
 JPEG_QUALITY = 90
+#: A picture not acknowledged by the page after this long (s) is taken as lost.
+ACK_TIMEOUT_S = 2.0
+
+#: The page tells the server each time the view shows a new picture.
+PICTURE_ACK_JS = """
+new MutationObserver((changes) => {
+  if (changes.some((c) => c.target.closest && c.target.closest('#view')))
+    window.trame.trigger('picture_shown');
+}).observe(document.body, {attributes: true, attributeFilter: ['src'], subtree: true});
+"""
 
 if TYPE_CHECKING:
     from workbench.app.server import WorkbenchApp
@@ -38,6 +55,14 @@ def click_pixel(event: dict[str, Any], window_size: tuple[int, int]) -> tuple[fl
             float(pos.get("y", 0)) * h / max(1, size[1]))
 
 
+#: The camera toolbar: (view, icon, tooltip); ``front`` is also the reset.
+CAMERA_BUTTONS = (
+    ("front", "mdi-restore", "reset the camera (front view)"),
+    ("side", "mdi-axis-z-rotate-clockwise", "side view"),
+    ("three-quarter", "mdi-rotate-3d-variant", "three-quarter view"),
+)
+
+
 class SceneView:
     """The page's view of :attr:`Workspace.plotter` (element id ``view``).
 
@@ -50,13 +75,28 @@ class SceneView:
     def __init__(self, app: WorkbenchApp) -> None:
         self.app = app
         self.widget = None
-        self._last_camera: tuple | None = None
+        self._press_camera: tuple | None = None  # the camera when a button went down
+        self._watched = None  # the interactor watched for presses
         #: pictures sent by :meth:`send_picture`
         self.pictures = 0
+        self._sent_at: float | None = None  # when the picture on its way was sent
+        self._stale = False  # the view changed while a picture was on its way
 
     def ui(self) -> None:
-        """Add the view widget (inside the page's main area)."""
+        """Add the camera toolbar and the view widget (inside the page's main area)."""
+        from trame.widgets import client, html
         from trame.widgets import vtk as vtkw
+        from trame.widgets import vuetify3 as v3
+
+        self.app.server.trigger("camera")(self.set_camera)
+        self.app.server.trigger("picture_shown")(self.picture_shown)
+        client.Script(PICTURE_ACK_JS)
+        with html.Div(id="camera-toolbar", classes="wb-overlay d-flex bg-surface rounded",
+                      style="position: absolute; top: 8px; right: 8px; z-index: 7; "
+                            "opacity: 0.9;"):
+            for view, icon, title in CAMERA_BUTTONS:
+                v3.VBtn(icon=icon, size="small", variant="text", title=title,
+                        id=f"camera-{view}", click=f"trigger('camera', ['{view}'])")
 
         self.widget = vtkw.VtkRemoteView(
             self.app.ws.plotter.render_window,
@@ -69,6 +109,7 @@ class SceneView:
             style="width: 100%; height: 100%;",
         )
         self.app.ctrl.view_update = self.widget.update
+        self._watch_presses()
 
     def _delivery(self):
         """trame-vtk's image delivery protocol (``None`` before a browser connected)."""
@@ -105,6 +146,7 @@ class SceneView:
         data = memoryview(writer.GetResult()).tobytes()
         size = list(rw.GetSize()[:2])
         self.pictures += 1
+        self._sent_at = time.monotonic()
         delivery.publish("viewport.image.push.subscription", {
             "image": delivery.addAttachment(data), "format": "jpeg", "id": view_id,
             "global_id": view_id, "stale": False, "mtime": self.pictures, "size": size,
@@ -118,17 +160,63 @@ class SceneView:
             return
         if new:  # the page switches to the new render window through trame-vtk
             self.widget.replace_view(self.app.ws.plotter.render_window)
+            self._watch_presses()
+            return
+        if self.busy:
+            self._stale = True  # drawn when the page has taken the picture on its way
+            return
         if not self.send_picture():
             self.widget.update()
 
+    @property
+    def busy(self) -> bool:
+        """Whether a picture is on its way to the page (sent, not shown yet)."""
+        if self._sent_at is not None and time.monotonic() - self._sent_at > ACK_TIMEOUT_S:
+            self._sent_at = None  # lost (the page went away): do not wait for ever
+        return self._sent_at is not None
+
+    def picture_shown(self) -> None:
+        """The page shows a new picture: send the latest state if it changed meanwhile."""
+        self._sent_at = None
+        if self._stale:
+            self._stale = False
+            self.send_picture()
+
+    def _watch_presses(self) -> None:
+        """Note the camera when a mouse button goes down in the current render window (the
+        page's mouse events drive the server's interactor)."""
+        interactor = self.app.ws.plotter.render_window.GetInteractor()
+        if interactor is None or interactor is self._watched:
+            return
+        self._watched = interactor
+        for event in ("LeftButtonPressEvent", "RightButtonPressEvent",
+                      "MiddleButtonPressEvent"):
+            interactor.AddObserver(event, self._on_press, 1.0)
+
+    def _on_press(self, *_) -> None:
+        self._press_camera = self._camera()
+
+    def _camera(self) -> tuple:
+        cam = self.app.ws.plotter.camera
+        return (*cam.position, *cam.focal_point, *cam.up, cam.view_angle)
+
+    def set_camera(self, view: str) -> None:
+        """A camera preset from the toolbar."""
+        try:
+            self.app.ws.set_camera(view)
+        except Exception as exc:
+            self.app.fail(exc)
+            return
+        self.push(False)
+
     def on_click(self, event: dict | None) -> None:
         """A click on the view: passed to the app as render-window pixels, unless it ended
-        a drag that turned the camera."""
-        ws = self.app.ws
-        cam = tuple(ws.plotter.camera.position)
-        moved = self._last_camera is not None and cam != self._last_camera
-        self._last_camera = cam
+        a drag that turned the camera (the camera differs from when the button went down;
+        a wheel zoom or a camera reset before the press does not count)."""
+        moved = self._press_camera is not None and self._camera() != self._press_camera
+        self._press_camera = None
         if moved or not event:
             return
+        ws = self.app.ws
         x, y = click_pixel(event, ws.plotter.window_size)
         self.app.view_clicked(x, y)

@@ -35,9 +35,12 @@ from workbench.app.gate import SessionGate, gate_middleware  # noqa: E402
 from workbench.app.panel import SIDES, Panel, error_message  # noqa: E402
 from workbench.app.panels.faps import FapPanel, fap_controls  # noqa: E402
 from workbench.app.panels.fpcard import FeaturePointPanel  # noqa: E402
+from workbench.app.panels.method import MethodPanel  # noqa: E402
 from workbench.app.panels.models import ModelPanel  # noqa: E402
 from workbench.app.panels.photo import PhotoPanel  # noqa: E402
 from workbench.app.panels.plugins import PluginPanel  # noqa: E402
+from workbench.app.panels.say import SayPanel  # noqa: E402
+from workbench.app.panels.stream import StreamPanel  # noqa: E402
 from workbench.app.panels.timeline import TimelinePanel  # noqa: E402
 from workbench.app.scene import SceneView  # noqa: E402
 from workbench.app.workspace import Workspace  # noqa: E402
@@ -74,7 +77,8 @@ class WorkbenchApp:
 
     #: The built-in panels, in the order they appear on their side.
     PANELS: ClassVar[tuple[type[Panel], ...]] = (
-        ModelPanel, PhotoPanel, PluginPanel, FeaturePointPanel, FapPanel, TimelinePanel)
+        ModelPanel, MethodPanel, PhotoPanel, PluginPanel, SayPanel, StreamPanel, FeaturePointPanel,
+        FapPanel, TimelinePanel)
 
     def __init__(self, model_spec: str | None = None, port: int = 0,
                  host: str = "127.0.0.1", fap: str | Path | None = None,
@@ -136,8 +140,11 @@ class WorkbenchApp:
             new = ws.draw()
         except Exception as exc:  # a plugin failing must not stop the page
             self.fail(exc)
+            if len(ws.session.models) < 2 and "second model" in str(exc):
+                self.state[keys.ERROR] += (" In this page: choose it in the Second model "
+                                           "field (Model panel, left).")
             ws.plugin = None
-            self.state[keys.PLUGIN] = None
+            self.state[keys.PLUGIN] = None  # PluginPanel keeps the message (nothing to change)
             new = ws.draw()
         self.scene.push(new)
         self.state[keys.LAYER_NOTES] = list(ws.layer.notes) if ws.layer is not None else []

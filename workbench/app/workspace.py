@@ -93,6 +93,17 @@ class Timeline:
     frames: tuple[FapFrame, ...]
 
 
+class _PosedPoints:
+    """Feature-point positions as :func:`~workbench.view.render.add_feature_point_labels`
+    reads them from a model (``position(id)``), here those of the posed face."""
+
+    def __init__(self, positions: Mapping[str, np.ndarray]) -> None:
+        self._positions = positions
+
+    def position(self, fp_id: str) -> np.ndarray:
+        return self._positions[fp_id]
+
+
 class Workspace:
     """The state behind the web workbench.
 
@@ -136,6 +147,8 @@ class Workspace:
         self._meshes: dict | None = None
         self._view_key: tuple | None = None
         self._view_spec: str | None = None
+        self._label_actors: list[str] = []  # the selection mark of the current plotter
+        self._label_actors: list[str] = []
 
     # -- models ------------------------------------------------------------
     @property
@@ -615,6 +628,7 @@ class Workspace:
             posed = self._pose()
             for name, mesh in self._meshes.items():
                 mesh.points = posed[name]
+            self._label_selection(self.plotter)  # it may be another point, or moved
             self.plotter.render()
             return False
         old = self.plotter
@@ -636,14 +650,28 @@ class Workspace:
             pl.camera_position = old.camera_position  # keep what the user turned to
             pl.camera.view_angle = old.camera.view_angle
             pl.reset_camera_clipping_range()
-        if self.session.selected_fp and self.layer is None:
-            add_feature_point_labels(pl, self.model, [self.session.selected_fp])
+        if self.layer is None:
+            self._label_actors = []  # those were the old plotter's
+            self._label_selection(pl)
         self._view_key = key
         self._view_spec = self.model_spec
         self.plotter = pl
         if old is not None:
             old.close()
         return True
+
+    def _label_selection(self, pl) -> None:
+        """Mark the selected feature point where the posed face has it (replacing the mark)."""
+        before = set(pl.renderer.actors)
+        for name in self._label_actors:
+            pl.remove_actor(name, render=False)
+        fp = self.session.selected_fp
+        self._label_actors = []
+        if not fp or fp not in self.model.feature_points:
+            return
+        ids, P = self.feature_point_positions()
+        add_feature_point_labels(pl, _PosedPoints(dict(zip(ids, P, strict=True))), [fp])
+        self._label_actors = [a for a in pl.renderer.actors if a not in before]
 
     def pick(self, x: float, y: float) -> str | None:
         """Select the feature point nearest to the surface under pixel (x, y).
@@ -706,6 +734,16 @@ class Workspace:
             self.select(fp_id)
             return fp_id
         return None
+
+    def set_camera(self, view: str = "front") -> None:
+        """Put the camera at a named view (:data:`workbench.view.render.VIEWS`) of the primary
+        model, every viewport of a layer alike; ``front`` is the reset."""
+        if self.plotter is None:
+            self.draw()
+        for k in range(len(self.plotter.renderers)):
+            self.plotter.subplot(*self.plotter.renderers.index_to_loc(k))
+            set_view(self.plotter, self.model, view)
+        self.plotter.subplot(0, 0)
 
     def screenshot(self, path: str | Path) -> Path:
         """Save the current picture as PNG (atomically)."""

@@ -11,6 +11,11 @@ from workbench.app.panel import Panel
 from workbench.app.panels.plugins import fap_label
 from workbench.app.workspace import RigNotReady
 
+#: Rotation sliders reach at least this far (AU = 1e-5 rad; 78540 AU = pi/4): the coded
+#: I-frame range of the head rotations is only +-1860 AU (about 1 degree) while real files
+#: turn the head by tens of thousands of AU (Xface/Greta files: up to 56298).
+ROTATION_REACH_AU = 78540
+
 _HIGH_LEVEL = (keys.VISEME, keys.VISEME_BLEND, keys.EXPRESSION, keys.EXPRESSION_INTENSITY)
 
 
@@ -47,6 +52,15 @@ def fap_controls(
     expr = expression.select1 if expression is not None else 0
     intensity = expression.intensity1 if expr else int(now[4] or 0)
     return values, int(vis), int(blend), int(expr), int(intensity)
+
+
+def slider_range(f) -> tuple[int, int]:
+    """A FAP slider's (min, max): the coded I-frame range, wider for rotations
+    (:data:`ROTATION_REACH_AU`), so values real files use can be set."""
+    lo, hi = f.iframe_range
+    if f.is_rotation and lo < 0:
+        return min(lo, -ROTATION_REACH_AU), max(hi, ROTATION_REACH_AU)
+    return lo, hi
 
 
 class FapPanel(Panel):
@@ -185,8 +199,10 @@ class FapPanel(Panel):
         from trame.widgets import html
         from trame.widgets import vuetify3 as v3
 
-        lo, hi = f.iframe_range
-        html.Div(fap_label(f), classes="text-caption", title=f.description)
+        lo, hi = slider_range(f)
+        coded = f.iframe_range
+        note = f" \u2014 coded range {coded[0]}..{coded[1]}" if (lo, hi) != coded else ""
+        html.Div(fap_label(f) + note, classes="text-caption", title=f.description)
         v3.VSlider(v_model=(keys.fap_key(f.number),), min=lo, max=hi, step=1,
                    thumb_label=True, density="compact", hide_details=True,
                    id=f"fap-slider-{f.number}")

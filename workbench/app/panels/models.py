@@ -69,6 +69,9 @@ class ModelPanel(Panel):
         except Exception as exc:  # the previous model stays
             self.fail(exc)
             return
+        # imported: the fields are emptied, so a later import starts from none of these files
+        self.state[keys.MESH_UPLOAD] = None
+        self.state[keys.POINTS_UPLOAD] = None
         self.app.clear_error()
         self.app.model_changed()
 

@@ -101,6 +101,8 @@ class PluginPanel(Panel):
 
     def on_change(self, **_) -> None:
         name = self.state[keys.PLUGIN]
+        if not name and not self.ws.plugin:
+            return  # nothing to change: e.g. the app fell back after a plugin's error (kept)
         try:
             self.ws.set_plugin(name, self.params(name) if name else None)
         except Exception as exc:

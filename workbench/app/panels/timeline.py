@@ -105,8 +105,11 @@ class TimelinePanel(Panel):
         self.ctrl.step = self.step
         self.ctrl.toggle_play = self.toggle_play
         self.server.trigger("toggle_play")(self.toggle_play)
-        if self.app.fap_path is not None:  # facewb serve MODEL --fap FILE
+        if self.app.fap_path is not None:  # facewb serve MODEL --fap FILE: frame 0 shown
             self.load(self.app.fap_path.name, self.app.fap_path.read_bytes())
+            self.ws.draw()  # the page's first picture
+            s[keys.FRAME_NUMBER] = self.ws.timeline.frames[0].number
+            self.app.frame_changed()
 
     def load(self, name: str, data: bytes) -> None:
         """Load a ``.fap`` file's bytes onto the timeline at frame 0 (playback stops)."""
@@ -170,7 +173,9 @@ class TimelinePanel(Panel):
         while s[keys.PLAYING] and ws.timeline is tl and self._playback == playback:
             due = int((time.monotonic() - t0) / period)  # frames since Play
             target = (first + due) % n
-            if target != ws.frame_index or not ws.use_timeline:
+            if self.app.scene.busy:  # the page has not shown the last frame yet: skip
+                pass
+            elif target != ws.frame_index or not ws.use_timeline:
                 behind = (target - ws.frame_index) % n
                 with s:
                     try:
@@ -189,7 +194,9 @@ class TimelinePanel(Panel):
                         s[keys.PLAY_STATS] = {"shown": shown, "skipped": skipped,
                                               "fps": round(shown / max(elapsed, period), 1)}
             next_due = t0 + (int((time.monotonic() - t0) / period) + 1) * period
-            await asyncio.sleep(max(0.001, next_due - time.monotonic()))
+            # while a picture is on its way, look again soon: the page may take it any time
+            wait = 0.005 if self.app.scene.busy else next_due - time.monotonic()
+            await asyncio.sleep(max(0.001, wait))
 
     def toggle_play(self) -> None:
         if self.ws.timeline is None:

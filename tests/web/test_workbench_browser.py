@@ -1,0 +1,212 @@
+"""Issue 18 in a real browser: playback on the wall clock, slider latency, the layout's
+toolbar and panels, shortcuts, and the bugs it lists (headless Chromium through Playwright).
+
+The server runs on generic-b opened with Xface's ``joy.fap`` (``facewb serve MODEL --fap
+FILE``). Pictures are counted in the page: a MutationObserver notes the time of every new
+picture of the view (``#view img``'s ``src``). The timing test *prints* slider -> picture
+latency and playback frames/s measured that way (no timed assertion: the machine is shared).
+Waits are on the page (browsing.py); skipped without Chromium or the Xface file.
+"""
+
+from __future__ import annotations
+
+import os
+import statistics
+
+import pytest
+from browsing import (
+    PAGE_TIMEOUT_MS,
+    choose,
+    docs_screenshot,
+    image_difference,
+    view_image,
+    wait_for_change,
+    wait_for_picture,
+)
+from conftest import start_server
+from sharedpaths import shared_path
+
+#: Records the time of every new picture of the view (performance.now(), ms).
+WATCH_PICTURES_JS = """() => {
+  window.__pictures = [];
+  const img = document.querySelector('#view img');
+  new MutationObserver(() => window.__pictures.push(performance.now()))
+    .observe(img, {attributes: true, attributeFilter: ['src']});
+}"""
+
+
+@pytest.fixture(scope="module")
+def joy():
+    return shared_path("data", "third_party", "xface", "joy.fap")
+
+
+@pytest.fixture(scope="module")
+def server_url(browser, workdir, joy, tmp_path_factory):
+    """generic-b with joy.fap on the timeline."""
+    log = tmp_path_factory.mktemp("server") / "server.log"
+    yield from (url for url, _ in start_server(
+        ["generic-b", "--fap", str(joy), "--no-token", "--workdir", str(workdir)], log))
+
+
+@pytest.fixture(scope="module")
+def page(browser, server_url):
+    """One page for the module's tests (they run in order)."""
+    context = browser.new_context(viewport={"width": 1280, "height": 800})
+    pg = context.new_page()
+    pg.set_default_timeout(PAGE_TIMEOUT_MS)
+    pg.goto(server_url)
+    wait_for_picture(pg)
+    pg.evaluate(WATCH_PICTURES_JS)
+    yield pg
+    context.close()
+
+
+def _pictures(page) -> list[float]:
+    return page.evaluate("window.__pictures")
+
+
+def _now(page) -> float:
+    return page.evaluate("performance.now()")
+
+
+def _frame(page) -> int:
+    text = page.locator("#frame-label").inner_text()  # "frame 12 / 108 (number 11)"
+    return int(text.split()[1])
+
+
+def _unfocus(page) -> None:
+    """Nothing focused: Space is the page's shortcut then."""
+    page.evaluate("document.activeElement && document.activeElement.blur()")
+
+
+def test_serve_fap_opens_the_file_at_frame_0_with_its_tracks(page):
+    assert "joy.fap: 108 frames at 25 fps" in page.locator("#timeline-name").inner_text()
+    assert page.locator("#frame-label").inner_text().startswith("frame 1 / 108 (number 0)")
+    tracks = page.locator("#timeline-tracks-svg polyline")
+    assert tracks.count() >= 3  # the FAPs joy.fap moves most
+    assert page.locator("#timeline-cursor").get_attribute("x1") == "0"
+    docs_screenshot(page, "workbench")
+
+
+def test_playback_keeps_wall_clock_time_and_pause_stops_on_the_frame_shown(page):
+    """Space plays at the file's 25 fps by the clock (frames skipped, not queued); Space
+    again pauses, and at most the picture already on its way arrives after that."""
+    _unfocus(page)
+    start, t0 = len(_pictures(page)), _now(page)
+    page.keyboard.press("Space")
+    page.locator("#play-btn .mdi-pause").wait_for()
+    page.wait_for_function("(n) => window.__pictures.length > n + 3", arg=start)
+    page.wait_for_timeout(2000)  # a stretch of playback to count pictures over
+    _unfocus(page)
+    page.keyboard.press("Space")
+    t_pause = _now(page)
+    page.locator("#play-btn .mdi-play").wait_for()
+    paused_at = _frame(page)
+    pictures = _pictures(page)
+    played = [t for t in pictures[start:] if t <= t_pause]
+    elapsed_s = (t_pause - t0) / 1000
+    page.wait_for_timeout(1000)  # anything still queued would arrive now
+    late = [t for t in _pictures(page) if t > t_pause]
+    assert _frame(page) == paused_at  # the label stays on the frame shown
+    assert len(late) <= 1, f"{len(late)} pictures arrived after Pause"
+    # wall clock: the frame reached is the time played at 25 fps (the file wraps), however
+    # few were shown; up to a second off for the round trips of Play and Pause
+    behind = (25 * elapsed_s - (paused_at - 1)) % 108
+    assert min(behind, 108 - behind) <= 25, (paused_at, elapsed_s)
+    fps = len(played) / elapsed_s
+    print(f"\nplayback: {fps:.1f} frames/s shown in the page at 25 fps ({len(played)} "
+          f"pictures in {elapsed_s:.2f} s), {len(late)} after Pause; "
+          f"load average {os.getloadavg()[0]:.2f}")
+
+
+def test_slider_to_picture_latency(page):
+    """Each one-unit step of a FAP slider (keyboard) until the page shows its picture."""
+    page.locator("#fap-group-2 .v-expansion-panel-title").click()
+    thumb = page.locator(".v-slider:has(#fap-slider-3) .v-slider-thumb")
+    thumb.focus()
+    latencies = []
+    for _ in range(10):
+        n, t0 = len(_pictures(page)), _now(page)
+        thumb.press("ArrowRight")
+        page.wait_for_function("(n) => window.__pictures.length > n", arg=n)
+        latencies.append(_pictures(page)[n] - t0)
+        page.wait_for_timeout(150)  # one move at a time
+    print(f"\nslider -> picture on generic-b: median {statistics.median(latencies):.0f} ms, "
+          f"min {min(latencies):.0f}, max {max(latencies):.0f} ms over {len(latencies)} "
+          f"steps; load average {os.getloadavg()[0]:.2f}")
+    page.locator("#reset-faps").click()
+
+
+def test_loading_a_file_during_playback_shows_play(page, joy):
+    _unfocus(page)
+    page.keyboard.press("Space")
+    page.locator("#play-btn .mdi-pause").wait_for()
+    page.locator("#fap-upload").set_input_files(str(joy))
+    page.locator("#play-btn .mdi-play").wait_for()
+    page.locator("#frame-label", has_text="frame 1 / 108").wait_for()
+
+
+def test_space_in_a_text_field_types_a_space(page):
+    field = page.locator("#points-path") if page.locator("#points-path").count() else None
+    if field is None:  # the editor is closed: the second-model field takes text too
+        page.locator("#fp-edit").check()
+        field = page.locator("#points-path")
+    field.fill("a")
+    field.press("Space")
+    assert field.input_value() == "a "
+    assert page.locator("#play-btn .mdi-play").count() == 1  # not playing
+    page.locator("#fp-edit").uncheck()
+
+
+def test_camera_toolbar_and_the_first_click_after_it(page):
+    """A preset turns the view; the click right after it selects (no drag is assumed)."""
+    page.locator("#step-back").click()  # frame 108 -> the face as the file ends
+    before = wait_for_change(page, view_image(page), min_fraction=0.0)
+    page.locator("#camera-side").click()
+    side = wait_for_change(page, before, min_fraction=0.05)
+    page.locator("#camera-front").click()
+    wait_for_change(page, side, min_fraction=0.05)
+    was = page.locator("#fp-title").inner_text()
+    box = page.locator("#view").bounding_box()
+    page.mouse.click(box["x"] + box["width"] / 2, box["y"] + box["height"] * 0.72)  # chin
+    page.wait_for_function(
+        "(was) => document.querySelector('#fp-title').innerText !== was", arg=was)
+
+
+def test_the_label_follows_the_selection(page):
+    """Clicking another point moves the 3D label there (the quick redraw path too)."""
+    shown = view_image(page)
+    box = page.locator("#view").bounding_box()
+    was = page.locator("#fp-title").inner_text()
+    page.mouse.click(box["x"] + box["width"] / 2, box["y"] + box["height"] * 0.42)  # nose
+    page.wait_for_function(
+        "(was) => document.querySelector('#fp-title').innerText !== was", arg=was)
+    after = wait_for_change(page, shown, min_fraction=0.0005)  # a small label box
+    assert image_difference(after, shown) < 0.05  # only the label moved
+
+
+def test_a_plugin_error_stays_and_points_at_the_page(page):
+    choose(page, "plugin-select", "(compare-models)")
+    error = page.locator("#error-message")
+    error.wait_for()
+    page.wait_for_timeout(1500)  # the fallback to the posed model must not wipe it
+    assert error.is_visible()
+    assert "Second model field" in error.inner_text()
+    page.locator("#error-message .v-alert__close button").click()
+
+
+def test_side_panels_collapse_and_the_view_widens(page):
+    width = page.locator("#view").bounding_box()["width"]
+    page.locator("#left-toggle").click()
+    page.locator("#right-toggle").click()
+    page.wait_for_function(
+        "(w) => document.querySelector('#view').getBoundingClientRect().width > w + 400",
+        arg=width)
+    wait_for_picture(page)
+    docs_screenshot(page, "collapsed")
+    page.locator("#left-toggle").click()
+    page.locator("#right-toggle").click()
+    page.wait_for_function(
+        "(w) => document.querySelector('#view').getBoundingClientRect().width < w + 10",
+        arg=width)
+
