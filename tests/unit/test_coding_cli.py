@@ -66,3 +66,38 @@ def test_damaged_stream_errors_and_resync(tmp_path):
     decoded = read_fap(tmp_path / "x.fap")
     steps = tables.quant_steps()  # fap_quant 1 by default
     assert (np.abs(decoded.frames[0].values - read_fap(src).frames[0].values) <= steps / 2).all()
+
+
+def test_stream_send_receive(tmp_path):
+    import socket
+    import subprocess
+    import sys
+    import time
+
+    src = write_fap(tmp_path / "in.fap", synthetic().header, synthetic().frames)
+    with socket.socket() as s:  # a free loopback port
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    out = tmp_path / "rec.fap"
+    rx = subprocess.Popen([sys.executable, "-m", "workbench.cli", "stream", "receive",
+                           "--port", str(port), "-o", str(out), "--frames", "60",
+                           "--timeout", "120"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                          text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while True:  # wait until it listens
+            with socket.socket() as s:
+                if s.connect_ex(("127.0.0.1", port)) == 0:
+                    break
+            assert rx.poll() is None and time.monotonic() < deadline, rx.stderr.read()
+            time.sleep(0.2)
+        res = run("stream", "send", str(src), "--to", f"ws://127.0.0.1:{port}/", "--speed",
+                  "20", "--json")
+        assert res.returncode == 0
+        assert json.loads(res.stdout)["frames"] == 60
+        assert rx.wait(timeout=120) == 0, rx.stderr.read()
+    finally:
+        if rx.poll() is None:
+            rx.kill()
+    got = read_fap(out).frames
+    assert [f.number for f in got] == [f.number for f in read_fap(src).frames]
