@@ -61,6 +61,20 @@ def rig_options(method: str, fields: list[Mapping[str, Any]] | None = None) -> d
     return {"method": method, **values}
 
 
+def use_rig_options(ws, options: Mapping[str, Any]) -> bool:
+    """Rig the workspace's primary model with ``options``; whether anything changed.
+
+    The model (with its edits) gets a fresh session carrying the options and no rig, as
+    after a model switch: the caller builds the rig (:meth:`Workspace.rig_job`) and redraws.
+    Choosing the options in use does nothing, unless their rig failed (then it is retried).
+    """
+    if dict(options) == dict(ws.session.rig_options) and ws.rig_error is None:
+        return False
+    ws.session = ws.session.replace(rig_options=dict(options))
+    ws.load_model(ws.model_spec)  # keeps the session's rig options (a fresh rig)
+    return True
+
+
 def describe_choice(options: Mapping[str, Any]) -> str:
     """One line naming the rig options in use (``workbench`` for today's rig)."""
     from workbench.methods import DEFAULT_METHOD

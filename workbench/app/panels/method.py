@@ -10,7 +10,13 @@ chosen.
 
 from __future__ import annotations
 
-from workbench.app.methodchoice import describe_choice, method_items, param_fields, rig_options
+from workbench.app.methodchoice import (
+    describe_choice,
+    method_items,
+    param_fields,
+    rig_options,
+    use_rig_options,
+)
 from workbench.app.panel import Panel
 
 #: The panel's state variables.
@@ -54,11 +60,8 @@ class MethodPanel(Panel):
         except Exception as exc:  # a bad parameter is one line; the rig stays as it was
             self.fail(exc)
             return
-        if dict(options) == dict(ws.session.rig_options) and ws.rig_error is None:
+        if not use_rig_options(ws, options):
             return
-        ws.session = ws.session.replace(rig_options=options)
-        # a fresh session on the same model (its edits kept), with no rig until it is built
-        ws.load_model(ws.model_spec)
         self.app.clear_error()
         self.app.model_changed()
 
