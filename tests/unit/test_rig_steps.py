@@ -92,6 +92,13 @@ def test_edge_depth_region(face, metric):
         np.testing.assert_array_equal(dist.local, [[depth, margin]] * sites.k)
 
 
+def test_edge_distances_shared_among_threads_are_the_same(face):
+    m, _, sites, _ = face
+    V, F = m.skin.vertices, m.skin.faces
+    one = regions.edge_distance(V, F, sites.vertex, 40.0)
+    np.testing.assert_array_equal(regions.edge_distance(V, F, sites.vertex, 40.0, workers=2), one)
+
+
 def test_natural_neighbour_region_reproduces_the_vertices(face):
     m, _, sites, S = face
     V = m.skin.vertices

@@ -32,7 +32,11 @@ from workbench.animation.motion import Kinematics
 from workbench.errors import WorkbenchError
 from workbench.geometry import regions
 from workbench.geometry.cage import enclosing_cage
-from workbench.geometry.sibson import sibson_coordinates, sibson_coordinates_without
+from workbench.geometry.sibson import (
+    kernel_threads,
+    sibson_coordinates,
+    sibson_coordinates_without,
+)
 from workbench.model import FaceModel
 
 __all__ = [
@@ -287,7 +291,7 @@ def surface_distances(V: np.ndarray, F: np.ndarray, site_vertex: np.ndarray, dep
         h = regions.edge_depth(None, n, site_vertex, limit, adjacency=A)
         return Distances(h, np.array(local, dtype=np.float64), edge, 1.0, metric)
     A = regions.length_adjacency(V, F, edges=edges)
-    h = regions.edge_distance(V, None, site_vertex, depth, adjacency=A)
+    h = regions.edge_distance(V, None, site_vertex, depth, adjacency=A, workers=kernel_threads())
     local = np.tile([depth, margin], (len(site_vertex), 1))
     return Distances(h, local, edge, 1e-6 * size, metric)
 

@@ -257,6 +257,7 @@ def edge_distance(
     max_distance: float = np.inf,
     *,
     adjacency: sp.spmatrix | None = None,
+    workers: int = 1,
 ) -> np.ndarray:
     """Shortest path length along mesh edges from each seed (model units).
 
@@ -278,6 +279,9 @@ def edge_distance(
         Model units beyond which the search stops.
     adjacency
         Precomputed :func:`length_adjacency`.
+    workers
+        Threads to share the seeds among (scipy's search releases the GIL); give no
+        more than the free cores.
 
     Returns
     -------
@@ -290,7 +294,15 @@ def edge_distance(
     s = _seeds(seeds, n)
     if s.size == 0:
         return np.zeros((0, n))
-    return np.atleast_2d(dijkstra(A, directed=False, indices=s, limit=float(max_distance)))
+    if workers <= 1 or len(s) < 2 * workers:
+        return np.atleast_2d(dijkstra(A, directed=False, indices=s, limit=float(max_distance)))
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(workers) as pool:
+        parts = pool.map(lambda c: np.atleast_2d(
+            dijkstra(A, directed=False, indices=c, limit=float(max_distance))),
+            np.array_split(s, workers))
+        return np.vstack(list(parts))
 
 
 def edge_depth_region(
