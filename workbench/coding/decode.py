@@ -14,7 +14,9 @@ values until the next intra frame.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -453,10 +455,8 @@ def decode(data: bytes, *, resync: bool = False, file: str = "<stream>") -> Deco
     return _StreamDecoder(file, resync).run(data)
 
 
-def decode_file(path, *, resync: bool = False) -> Decoded:
-    """Read and decode a ``.fba`` file."""
-    from pathlib import Path
-
+def decode_file(path: str | os.PathLike[str], *, resync: bool = False) -> Decoded:
+    """Read and decode a ``.fba`` file (errors name it)."""
     return decode(Path(path).read_bytes(), resync=resync, file=str(path))
 
 

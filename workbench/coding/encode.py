@@ -40,6 +40,7 @@ from workbench.coding.fba import (
     IntraHeader,
     Layout,
     check_quant,
+    frame_rate_fields,
     layout,
     mask_types_for,
     ranges_covering,
@@ -387,8 +388,6 @@ def encode(seq: FapSequence, options: EncodeOptions = EncodeOptions()) -> Encode
     if fps is None:
         raise EncodeError("cannot code a FAP stream without a frame rate: the file has no "
                           "header; give one (--fps)")
-    from workbench.coding.fba import frame_rate_fields
-
     try:
         frame_rate_fields(fps)
     except ValueError as exc:
