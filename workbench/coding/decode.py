@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from workbench.animation.fap import ExpressionParam, FapFrame, FapStream, VisemeParam
-from workbench.coding.arith import decode_block
+from workbench.coding.arith import Models, decode_block
 from workbench.coding.bits import (
     OBJECT_START,
     PLANE_START,
@@ -34,7 +34,14 @@ from workbench.coding.bits import (
     unpack_payload,
 )
 from workbench.coding.encode import FRAME_TAG, NAME_TAG
-from workbench.coding.fba import MAX_LEVEL, IntraHeader, SyntaxFault, layout, read_intra_header
+from workbench.coding.fba import (
+    MAX_LEVEL,
+    IntraHeader,
+    Layout,
+    SyntaxFault,
+    layout,
+    read_intra_header,
+)
 from workbench.coding.pframes import END, FULL, INTRA, STATUS_TEXT, decode_p_run
 from workbench.errors import ParseError
 
@@ -152,13 +159,13 @@ class Decoded:
 class _Rows:
     """Frames of one segment, before reconstruction."""
 
-    lay: object
+    lay: Layout
     header: IntraHeader
     sym: np.ndarray  # (F, C): intra levels in row 0, P symbols after
     raw: np.ndarray  # (F, R)
     skip: np.ndarray  # (F,)
     pos: np.ndarray  # (F + 1,) logical bit where each frame starts
-    models: object = None  # the P models after the last frame (a live decoder goes on)
+    models: Models | None = None  # the P models after the last frame (a live decoder goes on)
     levels: np.ndarray | None = None  # cumulative levels once checked
 
 
