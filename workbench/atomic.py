@@ -18,6 +18,7 @@ from __future__ import annotations
 import contextlib
 import os
 import re
+import shutil
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -65,7 +66,8 @@ def remove_stale(folder: Path, prefix: str, suffix: str) -> list[Path]:
     Returns
     -------
     list of Path
-        The files removed (their writers died without cleaning up).
+        The files (and folders, see :func:`temporary_folder`) removed: their
+        writers died without cleaning up.
     """
     if fcntl is None:  # pragma: no cover
         return []
@@ -82,14 +84,43 @@ def remove_stale(folder: Path, prefix: str, suffix: str) -> list[Path]:
         except OSError:
             continue  # gone already, or not a file we can open
         try:
-            if _lock(fd) and os.path.isfile(stale):
-                os.unlink(stale)
+            if _lock(fd) and not os.path.islink(stale):
+                if os.path.isdir(stale):
+                    shutil.rmtree(stale)
+                else:
+                    os.unlink(stale)
                 removed.append(stale)
         except OSError:
             pass
         finally:
             os.close(fd)
     return removed
+
+
+@contextlib.contextmanager
+def temporary_folder(path: str | os.PathLike[str]) -> Iterator[Path]:
+    """A new, locked, empty folder beside ``path`` for outputs that are many files.
+
+    The folder (``.NAME.XXXXXXXX``) is removed at the end whatever happens (move its
+    files into place, or rename it over ``path``, before the block ends); the unlocked
+    folders of earlier runs killed outright are removed first, as for
+    :func:`atomic_path`. Used for the PNG frames of ``facewb animate -o FOLDER``.
+    """
+    path = Path(path)
+    prefix = f".{path.name}."
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        remove_stale(path.parent, prefix, "")
+        tmp = Path(tempfile.mkdtemp(prefix=prefix, dir=path.parent))
+    except OSError as exc:
+        raise _cannot_write(path, exc) from None
+    lock_fd = os.open(tmp, os.O_RDONLY)
+    _lock(lock_fd)
+    try:
+        yield tmp
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+        os.close(lock_fd)
 
 
 def _temporary(path: Path, prefix: str, suffix: str) -> tuple[int, str, int]:

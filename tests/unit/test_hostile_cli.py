@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from workbench.atomic import atomic_path, atomic_write, remove_stale
+from workbench.atomic import atomic_path, atomic_write, remove_stale, temporary_folder
 from workbench.cli.core import main
 
 BAD_FAP = Path(__file__).resolve().parents[1] / "data" / "bad" / "fap"
@@ -130,6 +130,22 @@ def test_a_temporary_being_written_is_left_alone(tmp_path):
         assert temp.exists()
     assert target.read_text() == "in progress"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
+
+
+def test_a_killed_runs_frame_folder_is_removed_by_the_next_run(tmp_path):
+    target = tmp_path / "frames"
+    script = ("import os, signal, sys\nfrom workbench.atomic import temporary_folder\n"
+              "with temporary_folder(sys.argv[1]) as tmp:\n"
+              "    (tmp / 'frame_00000.png').write_bytes(b'half')\n"
+              "    os.kill(os.getpid(), signal.SIGKILL)\n")
+    res = subprocess.run([sys.executable, "-c", script, str(target)], timeout=120)
+    assert res.returncode == -signal.SIGKILL
+    [stale] = [p for p in tmp_path.iterdir() if p.name.startswith(".frames.")]
+    with temporary_folder(target) as live:
+        assert not stale.exists() and live.is_dir()
+        with temporary_folder(target) as other:  # a second run beside the first
+            assert live.exists() and other != live
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_only_names_of_the_targets_temporaries_are_touched(tmp_path):

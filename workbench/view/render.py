@@ -19,14 +19,13 @@ from __future__ import annotations
 
 import functools
 import os
-import shutil
-import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
 
-from workbench.atomic import atomic_path
+from workbench import interrupts
+from workbench.atomic import atomic_path, temporary_folder
 from workbench.errors import WorkbenchError
 from workbench.model import FaceModel, Part
 from workbench.view.meshes import part_to_polydata
@@ -586,14 +585,12 @@ def animate(
                     finally:
                         writer.close()
             else:
-                output.parent.mkdir(parents=True, exist_ok=True)
-                tmp = Path(tempfile.mkdtemp(prefix=f".{output.name}.", dir=output.parent))
-                try:
+                # locked, so a later run removes it if this one is killed outright
+                with temporary_folder(output) as tmp:
                     _overlapped(images(), lambda k, img: write_png(img, tmp / f"frame_{k:05d}.png"),
                                 lambda: bar.advance(task))
+                    interrupts.check()  # a stop signal swallowed on the way replaces nothing
                     _replace_frames(tmp, output)
-                finally:
-                    shutil.rmtree(tmp, ignore_errors=True)
     finally:
         pl.close()
     return output
