@@ -12,6 +12,15 @@ import pytest
 from sharedpaths import shared_path
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _rig_cache(tmp_path_factory):
+    """Rigs built by the tests are cached in a temporary folder, never in the user's cache
+    (``workbench.animation.rigcache``); a test may still point FACEWB_CACHE_DIR elsewhere."""
+    import os
+
+    os.environ.setdefault("FACEWB_CACHE_DIR", str(tmp_path_factory.mktemp("rig-cache")))
+
+
 @pytest.fixture
 def shared():
     """Callable fixture: ``shared("data", "third_party", "x.fap")`` -> Path or skip."""
