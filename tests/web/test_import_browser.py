@@ -48,6 +48,10 @@ def test_import_shows_the_cleanup_card_and_clean_replaces_the_model(page, upload
                   "unreferenced vertices removed"):
         assert label in rows
     assert "face.obj" in _model_field(page)
+    # the fields are emptied: a later import does not reuse these points (issue 18 item 7)
+    page.wait_for_function(
+        "!document.querySelector('.v-file-input:has(#points-upload)').innerText"
+        ".includes('face.fp.json')")
     wait_for_change(page, before)  # the imported model is drawn (new camera framing)
     page.wait_for_function("!document.querySelector('#rig-status')")  # rig built
     docs_screenshot(page, "import")

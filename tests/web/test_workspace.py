@@ -229,3 +229,22 @@ def test_gate_middleware_refuses_a_second_browser_until_the_first_leaves():
             await second.close()
 
     asyncio.run(scenario())
+
+
+def test_fap_reader_warnings_reach_the_page_naming_the_upload(tmp_path):
+    """A warning of the .fap reader (Greta's 69-token mask line) is kept with the timeline,
+    naming the user's file, not the upload's temporary copy."""
+    from workbench.animation.fap import FapStream, frame_from_values
+    from workbench.animation.fapfile import write_fap
+
+    path = write_fap(tmp_path / "w.fap", FapStream("2.1", "w", 25.0, 1),
+                     [frame_from_values({"open_jaw": 100}, number=0)])
+    lines = path.read_text(encoding="utf-8").splitlines()
+    lines[1] += " 0"  # one mask token too many, as Greta writes
+    w = Workspace("generic-a", size=(64, 48))
+    w.build_rig()
+    tl = w.load_fap("greta-like.fap", ("\n".join(lines) + "\n").encode())
+    assert tl.warnings and all(m.startswith("greta-like.fap:2:") for m in tl.warnings), \
+        tl.warnings
+    assert not any("facewb-upload-" in m for m in tl.warnings)
+    w.close()

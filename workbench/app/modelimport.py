@@ -78,11 +78,13 @@ def _renamed(exc: WorkbenchError, tmp: Path) -> WorkbenchError:
 
 
 def read_uploaded_file(name: str, data: bytes, reader: Callable[[Path], T],
-                       limit: int, fallback: str) -> T:
+                       limit: int, fallback: str, warned: list[str] | None = None) -> T:
     """Read one uploaded file with ``reader`` (a function of a path), as if it were on disk.
 
     The bytes go under their own name (``fallback`` when the upload has none)
     into a temporary directory; errors name the upload, never the temporary copy.
+    When ``warned`` is given, the reader's warnings are appended to it (naming
+    the upload) instead of reaching only the server's stderr.
 
     Raises
     ------
@@ -98,10 +100,15 @@ def read_uploaded_file(name: str, data: bytes, reader: Callable[[Path], T],
     with tempfile.TemporaryDirectory(prefix="facewb-upload-") as tmp:
         path = Path(tmp) / name
         path.write_bytes(data)
-        try:
-            return reader(path)
-        except WorkbenchError as exc:
-            raise _renamed(exc, Path(tmp)) from None
+        prefix = str(Path(tmp)) + os.sep
+        with warnings.catch_warnings(record=warned is not None) as caught:
+            try:
+                result = reader(path)
+            except WorkbenchError as exc:
+                raise _renamed(exc, Path(tmp)) from None
+        if warned is not None:
+            warned.extend(str(w.message).replace(prefix, "") for w in caught or ())
+        return result
 
 
 def read_upload(

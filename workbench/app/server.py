@@ -241,6 +241,7 @@ class WorkbenchApp:
         s[keys.LAYER_NOTES] = []
         s[keys.SHOT_URL] = ""
         s[keys.SHOT_NAME] = ""
+        s[keys.WARNINGS] = []
         s[keys.LEFT_OPEN] = True
         s[keys.RIGHT_OPEN] = True
         self.ctrl.screenshot = self.take_screenshot
@@ -312,6 +313,13 @@ class WorkbenchApp:
                               style="position: absolute; top: 8px; left: 8px; right: 8px; "
                                     "z-index: 10;",
                               click_close=f"{keys.ERROR} = ''")
+                    v3.VAlert(v_if=f"{keys.WARNINGS}.length", type="warning",
+                              closable=True, density="compact", id="warning-message",
+                              classes="wb-overlay",
+                              text=(f"{keys.WARNINGS}.join(' ')",),
+                              style="position: absolute; top: 56px; left: 8px; right: 8px; "
+                                    "z-index: 9;",
+                              click_close=f"{keys.WARNINGS} = []")
                     with html.Div(v_if=keys.RIG_STATUS, id="rig-status",
                                   classes="wb-overlay d-flex align-center pa-2 bg-surface "
                                           "rounded",

@@ -86,11 +86,13 @@ class _Edit:
 
 @dataclass(frozen=True)
 class Timeline:
-    """A loaded ``.fap`` file: its name, frame rate and the held frames (hold rule applied)."""
+    """A loaded ``.fap`` file: its name, frame rate, the held frames (hold rule applied) and
+    what the reader warned about (naming the upload)."""
 
     name: str
     fps: float
     frames: tuple[FapFrame, ...]
+    warnings: tuple[str, ...] = ()
 
 
 class _PosedPoints:
@@ -542,11 +544,13 @@ class Workspace:
         from workbench.app.modelimport import read_uploaded_file
 
         name = Path(name or "upload.fap").name
-        seq = read_uploaded_file(name, data, read_fap, MAX_UPLOAD_BYTES, "upload.fap")
+        warned: list[str] = []
+        seq = read_uploaded_file(name, data, read_fap, MAX_UPLOAD_BYTES, "upload.fap", warned)
         if not len(seq):
             raise WorkbenchError(f"{name}: the file has no frames")
         fps = seq.header.fps or 25.0
-        self.timeline = Timeline(name, float(fps), tuple(iter_held(seq.frames)))
+        self.timeline = Timeline(name, float(fps), tuple(iter_held(seq.frames)),
+                                 tuple(dict.fromkeys(warned)))
         self.set_frame(0)
         return self.timeline
 

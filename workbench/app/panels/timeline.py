@@ -120,6 +120,7 @@ class TimelinePanel(Panel):
         s[keys.TIMELINE_N] = len(tl.frames)
         s[keys.TIMELINE_TRACKS] = fap_tracks(tl.frames)
         s[keys.PLAY_STATS] = None
+        s[keys.WARNINGS] = list(tl.warnings)  # the reader's, naming the user's file
 
     # -- handlers ------------------------------------------------------------
     def on_upload(self, **_) -> None:
