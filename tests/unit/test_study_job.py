@@ -133,3 +133,22 @@ def test_identical_inputs_reuse_the_cache(faces, tmp_path, monkeypatch):
     with pytest.raises(AssertionError):
         run_study(StudyPlan(models=faces, methods=("paper",), faps=(5,), reference=faces[0]),
                   scheduler="inprocess", cache_dir=tmp_path, progress=False)
+
+
+def test_fap_file_frames_are_posed_and_compared(faces, tmp_path):
+    from workbench.animation.fap import FapStream, frame_from_values
+    from workbench.animation.fapfile import write_fap
+
+    path = tmp_path / "smile.fap"
+    frames = [frame_from_values({"stretch_l_cornerlip": 20.0 * k, "lower_t_midlip": 10.0 * k},
+                                number=k) for k in range(10)]
+    write_fap(path, FapStream("2.1", "smile", 25.0, len(frames)), frames)
+    picked = job.fap_file_frames(path, 3)
+    assert [k for k, _ in picked] == ["smile.fap#1", "smile.fap#5", "smile.fap#9"]
+    r = run_study(StudyPlan(models=faces, methods=("paper",), faps=(), fap_files=(str(path),),
+                            reference=faces[0]), scheduler="inprocess", progress=False)
+    assert len(r.rows) == 2 * job.FRAMES_PER_FILE  # 9 non-neutral frames, 6 taken
+    for row in r.rows:
+        assert row["status"] == "ok" and row["fap"] == 0 and row["source"].startswith("smile")
+        assert row["fp_error_fapu"] <= 1e-9 and np.isfinite(row["dependence"])
+        assert math.isnan(row["leakage"])
