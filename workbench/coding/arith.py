@@ -270,15 +270,23 @@ def decode_block(bits, pos, end, models, cum, off, n, shift, out):
         The position after the block (after its two flush bits), or -1 when the block runs
         past ``end`` (a truncated stream).
     """
+    out2 = out.reshape((1, len(out)))
+    return decode_row(bits, pos, end, models, 0, len(models), cum, off, n, shift, out2, 0)
+
+
+@nb.njit(cache=True, inline="always")
+def decode_row(bits, pos, end, models, c0, c1, cum, off, n, shift, out, row):
+    """:func:`decode_block` for columns ``c0:c1`` of ``models``, into ``out[row, c0:c1]``
+    (no array views: the P-frame loop calls it for every block of every frame)."""
     v = 0
     for i in range(16):
         v = 2 * v + _bit(bits, pos + i, end)
     low = 0
     high = TOP
     p = pos + 16
-    for j in range(len(models)):
-        out[j], low, high, v, p = _decode_symbol(low, high, v, p, bits, end, cum, off, n,
-                                                 shift, models[j])
+    for j in range(c0, c1):
+        out[row, j], low, high, v, p = _decode_symbol(low, high, v, p, bits, end, cum, off, n,
+                                                      shift, models[j])
     after = p - 16 + FLUSH_BITS
     if after > end:
         return -1

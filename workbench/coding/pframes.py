@@ -13,7 +13,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from workbench.coding.arith import decode_block, encode_block
+from workbench.coding.arith import decode_row, encode_block
 from workbench.coding.bits import is_padding
 
 #: Status of :func:`decode_p_run`.
@@ -145,8 +145,7 @@ def decode_p_run(bits, pos, end, models, blk_cols, blk_raw, cum, off, n, shift,
             c0 = blk_cols[b]
             c1 = blk_cols[b + 1]
             if c1 > c0:
-                q = decode_block(bits, q, end, models[c0:c1], cum, off, n, shift,
-                                 out_index[k, c0:c1])
+                q = decode_row(bits, q, end, models, c0, c1, cum, off, n, shift, out_index, k)
                 if q < 0:
                     return k, p, TRUNCATED
             r0 = blk_raw[b]
