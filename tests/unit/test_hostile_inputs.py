@@ -252,3 +252,14 @@ def test_clean_up_error_names_the_file(tmp_path):
     with pytest.raises(ModelError, match=rf"^{re.escape(str(p))}: part 'mesh': clean-up step "
                                          r"\w+ left no mesh"):
         clean(load_model(p))
+
+
+def test_iter_timed_bounds_gaps_when_asked():
+    from workbench.animation.fap import FapValueError, frame_from_values
+
+    frames = [frame_from_values({"open_jaw": 1}, number=0),
+              frame_from_values({"open_jaw": 2}, number=10**14)]
+    with pytest.raises(FapValueError, match=r"frame 100000000000000 follows frame 0"):
+        next(x for x in iter_timed(frames, max_gap=100) if x.number > 0)
+    assert [f.number for f in iter_timed(frames[:1] + [
+        frame_from_values({}, number=3)], max_gap=3)] == [0, 1, 2, 3]

@@ -417,7 +417,7 @@ def iter_held(frames: Iterable[FapFrame]) -> Iterator[FapFrame]:
         yield FapFrame(frame.number, current, held_mask, viseme, expression)
 
 
-def iter_timed(frames: Iterable[FapFrame]) -> Iterator[FapFrame]:
+def iter_timed(frames: Iterable[FapFrame], max_gap: int | None = None) -> Iterator[FapFrame]:
     """One frame per frame number: the gaps a stream leaves are filled by holding.
 
     A ``.fap`` file may skip frame numbers (frames 0, 5, 10 at 10 fps last one
@@ -429,14 +429,25 @@ def iter_timed(frames: Iterable[FapFrame]) -> Iterator[FapFrame]:
     ----------
     frames
         Held frames (:func:`iter_held`) with increasing numbers; consumed lazily.
+    max_gap
+        Largest step between two frame numbers to fill (e.g. :func:`max_gap_frames`);
+        ``None``: no bound (the ``.fap`` reader already bounds a file's gaps).
 
     Yields
     ------
     FapFrame
         Frames numbered ``first, first + 1, ...`` up to the last one's number.
+
+    Raises
+    ------
+    FapValueError
+        A step between two frame numbers is larger than ``max_gap``.
     """
     prev: FapFrame | None = None
     for frame in frames:
+        if prev is not None and max_gap is not None and frame.number - prev.number > max_gap:
+            raise FapValueError(f"frame {frame.number} follows frame {prev.number}: a gap of "
+                                f"more than {max_gap} frames is not filled")
         if prev is not None:
             for k in range(prev.number + 1, frame.number):
                 yield FapFrame(k, prev.values, prev.mask, prev.viseme, prev.expression)
