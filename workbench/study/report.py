@@ -137,26 +137,25 @@ def per_fap_dependence(result: StudyResult) -> dict[str, dict[int, float]]:
 
 
 def plot_index_by_fap(result: StudyResult, path: Path) -> Path:
-    """Per FAP (one row each), the dependence of each method (one marker colour each)."""
+    """Per FAP (one group of horizontal bars each), the dependence of each method."""
     from workbench import mpeg4
 
     plt = _plt()
     per = per_fap_dependence(result)
     meths = method_order([m for m in result.plan.methods if m in per])
     faps = sorted({f for d in per.values() for f in d})
-    fig, ax = plt.subplots(figsize=(7.5, 1.2 + 0.17 * len(faps)))
+    fig, ax = plt.subplots(figsize=(7.5, 1.2 + (0.06 * len(meths) + 0.05) * len(faps)))
     y = np.arange(len(faps))
-    markers = "oDs^v<>pPX*h"
+    h = 0.8 / max(1, len(meths))
     for i, m in enumerate(meths):
-        ax.plot([per[m].get(f, np.nan) for f in faps], y, markers[i % len(markers)],
-                ms=4.5, alpha=0.85, label=f"{m} (index {result.index.get(m, math.nan):.3f})")
+        ax.barh(y + (i - (len(meths) - 1) / 2) * h, [per[m].get(f, np.nan) for f in faps], h,
+                label=f"{m} (index {result.index.get(m, math.nan):.3f})")
     ax.set_yticks(y, [f"{f} {mpeg4.fap(f).name}" for f in faps], fontsize=7)
-    ax.invert_yaxis()
+    ax.set_ylim(len(faps) - 0.5, -0.5)
     ax.set_xlabel("cross-model dependence (RMS difference / FP motion), mean over models")
-    ax.set_title("Model dependence per FAP", fontsize=10)
-    ax.legend(fontsize=7, loc="lower right")
+    ax.legend(fontsize=7, loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=2,
+              title="model dependence per FAP (index = mean over FAPs)", title_fontsize=8)
     ax.grid(axis="x", alpha=0.3)
-    ax.set_xlim(left=0)
     return _save(fig, path)
 
 
