@@ -71,17 +71,19 @@ def pose(
         typer.Option("--report", help="Write per-part flipped triangles, moved vertices and "
                      "largest displacement (model units) as JSON."),
     ] = None,
+    method: Annotated[str, typer.Option(
+        "--method", help="Deformation method (see facewb methods).")] = "workbench",
 ) -> None:
     """Pose a model with FAP values and render it (e.g. --fap open_jaw=512)."""
     from workbench import mpeg4
-    from workbench.animation.rig import build_rig
     from workbench.datasets import resolve_model
+    from workbench.methods import build as build_method_rig
     from workbench.view.render import render_model
 
     wh = size_of(size)
     m = resolve_model(model, points)
     frame = _frame_from_options(fap or [], viseme, expression)
-    rig = build_rig(m)
+    rig = build_method_rig(m, method)
     mot = rig.motion(frame)
     posed = rig.pose(mot)
     render_model(m, output, size=wh, view=view.value, vertices=posed)
@@ -130,20 +132,22 @@ def animate(
     points: PointsOpt = None,
     size: SizeOpt = "640x480",
     view: ViewOpt = View.front,
+    method: Annotated[str, typer.Option(
+        "--method", help="Deformation method (see facewb methods).")] = "workbench",
 ) -> None:
     """Play a .fap file on a model into an MP4 video or PNG frames (with a progress bar)."""
     from workbench.animation.fap import check_fps, iter_held, iter_timed
     from workbench.animation.fapfile import open_fap
-    from workbench.animation.rig import build_rig
     from workbench.datasets import resolve_model
     from workbench.interrupts import checked
+    from workbench.methods import build as build_method_rig
     from workbench.view.render import animate as run_animate
 
     wh = size_of(size)
     if fps is not None and check_fps(fps):
         raise WorkbenchError(f"--fps {fps:g}: give {check_fps(fps)}")
     m = resolve_model(model, points)
-    rig = build_rig(m)
+    rig = build_method_rig(m, method)
     shown = 0
 
     def counted(frames):
