@@ -81,7 +81,14 @@ def test_the_workspace_poses_with_the_chosen_method():
 
 
 def test_choose_a_method_in_the_page(page, tmp_path):
-    from browsing import choose, docs_screenshot, poll, view_image, wait_for_change
+    from browsing import (
+        choose,
+        docs_screenshot,
+        image_difference,
+        poll,
+        view_image,
+        wait_for_change,
+    )
 
     from workbench.animation.fapfile import write_fap
 
@@ -97,7 +104,20 @@ def test_choose_a_method_in_the_page(page, tmp_path):
     page.locator("#method-apply").click()
     poll(page, lambda: True if "paper (depth=6)" in page.locator("#method-in-use").inner_text()
          else None, "the page to name the method in use")
-    wait_for_change(page, posed)  # the same frame, deformed by the paper's rule
+    # the model shows at rest while the paper's rig is built, then the same frame under it
+    poll(page, lambda: True if page.locator("#rig-status").count() == 0 else None,
+         "the rig to be built")
+
+    seen = []
+
+    def paper_pose():  # differs from both, and settled (two pictures in a row agree)
+        img = view_image(page)
+        moved = image_difference(img, posed) > 0.002 and image_difference(img, before) > 0.002
+        settled = bool(seen) and image_difference(img, seen[-1]) == 0.0
+        seen.append(img)
+        return img if moved and settled else None
+
+    poll(page, paper_pose, "the frame deformed by the paper's rule")
     docs_screenshot(page, "method")
     # a bad parameter is one line in the page, and the rig stays
     depth.fill("six")

@@ -27,8 +27,8 @@ class _Latest:
 
 
 def _frames(n: int):
-    return [frame_from_values({"open_jaw": 20.0 * (k % 10), "stretch_l_cornerlip": 5.0 * k},
-                              number=k) for k in range(n)]
+    return [frame_from_values({"open_jaw": 30.0 * (k % 10), "stretch_l_cornerlip": 4.0 * k,
+                               "stretch_r_cornerlip": 4.0 * k}, number=k) for k in range(n)]
 
 
 @pytest.fixture(scope="module")
@@ -144,6 +144,7 @@ def test_the_page_keeps_up_with_a_25_fps_stream(page, stream_file):
           f"send -> number shown in the page: median "
           f"{lat[len(lat) // 2]:.0f} ms, max {lat[-1]:.0f} ms over {len(lat)} frames")
     wait_for_change(page, before)  # the jaw moved
+    page.locator("#stream-stats").scroll_into_view_if_needed()
     docs_screenshot(page, "stream")
     page.locator("#stream-stop").click()
     poll(page, lambda: True if page.locator("#stream-listen").count() else None,
