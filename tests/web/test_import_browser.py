@@ -83,7 +83,7 @@ def test_model_without_points_shows_and_faps_say_why(page, upload_dir):
     page.locator("#points-upload").set_input_files([])
     page.locator("#import-btn").click()
     page.locator("#fp-title-none").wait_for()
-    assert "bare.obj" in _model_field(page)
+    page.locator(".v-select:has(#model-select)", has_text="bare.obj").wait_for()
     error = page.locator("#error-message")
     error.wait_for()  # the rig could not be built: said once it is known
     assert "no rig" in error.inner_text()

@@ -134,8 +134,12 @@ class FeaturePointPanel(Panel):
         self.app.clear_error()
         self.app.model_changed()
 
-    def save_points(self) -> None:
+    def save_points(self, path: str | None = None) -> None:
+        """Save to ``path`` as the page's field shows it (sent with the click: the field's
+        own update may still be on its way), else the field's state."""
         s = self.state
+        if path is not None:
+            s[keys.POINTS_PATH] = path
         try:
             # the download link gets the same bytes
             path = self.ws.save_points(s[keys.POINTS_PATH] or None, copy_to=self.app.downloads)
@@ -186,7 +190,8 @@ class FeaturePointPanel(Panel):
                               v_model=(keys.POINTS_PATH,), density="compact",
                               hide_details=True, id="points-path", classes="mt-2 mb-1")
                 with html.Div(classes="d-flex align-center"):
-                    v3.VBtn("Save points", click=self.ctrl.save_points, size="small",
+                    v3.VBtn("Save points", click=(self.ctrl.save_points, f"[{keys.POINTS_PATH}]"),
+                            size="small",
                             variant="tonal", prepend_icon="mdi-content-save",
                             id="save-points-btn")
                     html.A(f"download {{{{ {keys.POINTS_NAME} }}}}", v_if=keys.POINTS_URL,

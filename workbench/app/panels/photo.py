@@ -190,7 +190,7 @@ def _build_results(v3, html, ctrl) -> None:
         v3.VTextField(label="save into (a folder in the work folder)",
                       v_model=("photo_save_dir",), density="compact", hide_details=True,
                       id="photo-save-dir", classes="mb-1", style="min-width: 100%;")
-        v3.VBtn("Save", click=ctrl.photocal_save, variant="tonal",
+        v3.VBtn("Save", click=(ctrl.photocal_save, "[photo_save_dir]"), variant="tonal",
                 disabled=("!photo_report.length || photo_stale || photo_busy",),
                 id="photo-save", classes="mr-2 mb-1")
         v3.VBtn("Use", click=ctrl.photocal_use, variant="tonal",
@@ -479,7 +479,11 @@ class PhotoPanel(Panel):
                                for p in copies]
         return written[0]
 
-    def save(self) -> None:  # a trigger's result goes to the browser: return nothing
+    def save(self, directory: str | None = None) -> None:
+        """Save into ``directory`` as the page's field shows it (sent with the click), else
+        the field's state. A trigger's result goes to the browser: return nothing."""
+        if directory is not None:
+            self.state[keys.PHOTO_SAVE_DIR] = directory
         self.save_files()
 
     def use(self) -> None:
