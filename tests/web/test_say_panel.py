@@ -75,6 +75,18 @@ def test_phoneme_marks_sit_on_the_frame_shown_at_their_centre(bob):
     assert sum(m["viseme"] == 1 for m in marks) == 6
 
 
+def test_mandarin_marks_name_their_syllables():
+    from workbench.speech.say import say
+
+    u = say("generic-a", "爸妈不", lang="zh")
+    marks = phoneme_marks(u)
+    assert all("syllable" in m and "group" in m for m in marks)  # every Mandarin unit
+    assert [m["syllable"] for m in marks] == ["ba4", "ba4", "ma1", "ma1", "bu4", "bu4"]
+    assert [m["group"] for m in marks if m["phoneme"] in "bm"] == ["I1_labial"] * 3
+    assert all(m["viseme"] in range(15) for m in marks)
+    assert [m["frame"] for m in marks] == sorted(m["frame"] for m in marks)
+
+
 def test_frame_faps_are_the_frame_values_it_sets(bob):
     f = bob.frames[len(bob.frames) // 3]
     got = frame_faps(f)
@@ -123,3 +135,9 @@ def test_speak_plays_with_sound_and_the_face_follows(page):
     assert frame_at(t, fps, n) == p["frame"]
     wait_for_change(page, last)
     docs_screenshot(page, "say")
+    # nothing to say is one line in the page; the utterance stays
+    page.locator("#say-text textarea, textarea#say-text").first.fill("   ")
+    page.locator("#say-speak").click()
+    poll(page, lambda: True if page.locator("#error-message").count() and "empty text" in
+         page.locator("#error-message").inner_text() else None, "the message about no text")
+    assert _say_state(page, "say_n") == n

@@ -94,14 +94,16 @@ def phoneme_marks(utterance) -> list[dict[str, Any]]:
     list of dict
         One per phoneme that is not a pause: ``phoneme``, ``viseme`` (MPEG-4 viseme
         number), ``start_ms``, ``end_ms`` and ``frame``, the frame shown at the phoneme's
-        centre (:func:`frame_at`); Mandarin ones carry ``syllable`` too.
+        centre (:func:`frame_at`); Mandarin ones carry ``syllable`` (with its tone) and
+        ``group`` (the seed paper's initial / final group) too.
     """
     n = len(utterance.values)
     marks = []
     for row, unit in zip(utterance.phoneme_rows(), utterance.units, strict=True):
         if unit.is_pause:
             continue
-        mark = {k: row[k] for k in ("phoneme", "viseme", "start_ms", "end_ms", "syllable")
+        mark = {k: row[k] for k in ("phoneme", "viseme", "start_ms", "end_ms", "syllable",
+                                    "group")
                 if k in row}
         mark["frame"] = frame_at(unit.centre_ms / 1000.0, utterance.fps, n)
         marks.append(mark)

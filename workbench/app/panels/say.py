@@ -218,5 +218,6 @@ class SayPanel(Panel):
                 v3.VChip("{{ m.phoneme }}", v_for=f"(m, i) in {MARKS}", key="i", size="x-small",
                          label=True, classes="ma-1",
                          color=(f"m.frame === {FRAME} ? 'primary' : undefined",),
-                         title=("`viseme ${m.viseme}, ${m.start_ms}-${m.end_ms} ms`",),
+                         title=("`${m.syllable ? m.syllable + ' ' : ''}viseme ${m.viseme}"
+                                "${m.group ? ' ' + m.group : ''}, ${m.start_ms}-${m.end_ms} ms`",),
                          click="window.facewbSay.seek(m.frame)")
