@@ -18,6 +18,7 @@ from workbench.app import keys
 from workbench.app.panel import Panel
 from workbench.app.speaking import frame_faps
 from workbench.app.streaming import LiveView, parse_port, stats_line
+from workbench.app.workspace import RigNotReady
 from workbench.errors import WorkbenchError
 
 #: The panel's state variables.
@@ -122,7 +123,9 @@ class StreamPanel(Panel):
         """Pose the face with a received frame and send the picture."""
         try:
             self.ws.set_faps(frame_faps(frame), frame.viseme, frame.expression)
-        except WorkbenchError as exc:  # the rig is being built: the next frame tries again
+        except RigNotReady:  # the page's indicator says so; a later frame is shown then
+            return
+        except WorkbenchError as exc:
             self.fail(exc)
             return
         self.app.push()
