@@ -406,3 +406,29 @@ def test_save_refuses_a_missing_or_unwritable_directory_and_writes_nothing(
     assert check_output_dir("out") == tmp_path / "out"
     written = pc.save("out")
     assert all(p.parent == tmp_path / "out" for p in written) and len(written) == 7
+
+
+@pytest.mark.parametrize("view", ["front", "side"])
+def test_fit_to_landmarks_places_the_other_points(models, photos, view):
+    """generic-b's photo loaded on generic-b without its sidecar: the points start from the
+    default camera. Dragging only the landmarks onto their true pixels (the sidecar's, an
+    exact orthographic projection) and fitting puts every other point on its true pixel."""
+    from workbench.app.photocal import LANDMARKS
+
+    b = models[1]
+    truth = read_photo_points_bytes(photos[view][1]).points
+    pc = PhotoCalibration()
+    pc.load_photo(view, f"{view}.png", photos[view][0], b)
+    photo = pc.photos[view]
+    with pytest.raises(WorkbenchError, match="drag at least two points"):
+        pc.fit_to_landmarks(view, b)
+    for i in LANDMARKS[view]:
+        pc.move_point(view, i, *truth[i])
+    moved = pc.fit_to_landmarks(view, b)
+    assert set(moved) == set(photo.points) - set(LANDMARKS[view])
+    shared = [i for i in moved if i in truth]
+    assert len(shared) > 20
+    err = max(np.hypot(*np.subtract(photo.points[i], truth[i])) for i in shared)
+    assert err < 1e-6 * SIZE[0]
+    for i in LANDMARKS[view]:  # the placed points stay where they were put
+        assert photo.points[i] == pytest.approx(truth[i])

@@ -57,6 +57,11 @@ DEFAULT_FILL = 0.8
 VIEW_DIRECTIONS = {"front": np.array([0.0, 0.0, 1.0]), "side": np.array([1.0, 0.0, 0.0])}
 #: Part roles whose outline is drawn over the photos (the interior ones are hidden).
 OUTLINE_ROLES = ("skin", "eyeball_l", "eyeball_r")
+#: Points easy to click on a photo, from which :meth:`PhotoCalibration.fit_to_landmarks`
+#: places the others: front, the eye corners, nose tip, mouth corners and chin; side (the
+#: face's left), the eye corner, nostril, mouth corner and ear (the points facing that way).
+LANDMARKS = {"front": ("3.7", "3.12", "9.3", "8.3", "8.4", "2.10"),
+             "side": ("3.7", "9.1", "8.3", "10.9")}
 
 Progress = Callable[[float, str], None]
 
@@ -275,6 +280,8 @@ class Photo:
     points: dict[str, tuple[float, float]]
     camera: OrthoCamera | None = None
     sidecar: str | None = None
+    #: ids the user placed (dragged or added) since the points were loaded or reset
+    placed: set[str] = field(default_factory=set)
 
     @property
     def extension(self) -> str:
@@ -437,6 +444,7 @@ class PhotoCalibration:
             raise WorkbenchError(f"the {view} photo has no point {fp_id}")
         new = self._pixel(photo, fp_id, u, v)
         photo.points[fp_id] = new
+        photo.placed.add(fp_id)
         self._changed()
         return new
 
@@ -451,8 +459,40 @@ class PhotoCalibration:
             raise WorkbenchError(f"the {view} photo has point {fp_id} already: drag it")
         uv = self._pixel(photo, fp_id, u, v)
         photo.points[fp_id] = uv
+        photo.placed.add(fp_id)
         self._changed()
         return uv
+
+    def fit_to_landmarks(self, view: str, model: FaceModel) -> list[str]:
+        """Move the points the user did not place to where the placed ones put them.
+
+        A scaled orthographic camera is fitted to the placed points
+        (:func:`workbench.prepare.photos.fit_camera`: the model's 3D points onto
+        the clicked pixels), and every other point of the photo the model has is
+        set to its projection, clamped to the image. So a photo without a point
+        file starts from a few landmarks (:data:`LANDMARKS`: eye corners, nose
+        tip, mouth corners, chin) and the user refines the rest. Returns the ids
+        moved.
+
+        Raises
+        ------
+        WorkbenchError
+            Fewer than two placed points the model has, or a fit that mirrors.
+        """
+        photo = self._photo(view)
+        ids = sorted(i for i in photo.placed if i in photo.points and i in model.feature_points)
+        if len(ids) < 2:
+            raise WorkbenchError(f"{view} photo: drag at least two points onto the photo "
+                                 f"first (e.g. {', '.join(LANDMARKS[view])})")
+        cam = fit_camera(view, np.array([photo.points[i] for i in ids]),
+                         np.array([model.position(i) for i in ids]))
+        others = [i for i in photo.points if i not in photo.placed and i in model.feature_points]
+        if others:
+            uv = cam.project(np.array([model.position(i) for i in others]))
+            for i, (u, v) in zip(others, uv, strict=True):
+                photo.points[i] = self._pixel(photo, i, u, v)
+        self._changed()
+        return others
 
     def delete_point(self, view: str, fp_id: str) -> None:
         """Remove point ``fp_id`` from a photo (its target then comes from the other view,
@@ -461,6 +501,7 @@ class PhotoCalibration:
         if fp_id not in photo.points:
             raise WorkbenchError(f"the {view} photo has no point {fp_id}")
         del photo.points[fp_id]
+        photo.placed.discard(fp_id)
         self._changed()
 
     @staticmethod

@@ -36,6 +36,7 @@ from workbench.app import keys
 from workbench.app.access import confine
 from workbench.app.panel import Panel, error_message, upload_content, upload_list
 from workbench.app.photocal import (
+    LANDMARKS,
     VIEWS,
     CalibrationResult,
     PhotoCalibration,
@@ -123,6 +124,10 @@ def _build_photo(v3, html, element, view: str) -> None:
         html.Span(caption.replace("P.", f"{ph}."))
         v3.VBtn("reset points", size="x-small", variant="text", classes="ml-1",
                 click=f"trigger('photocal_reset', ['{view}'])", id=f"photo-{view}-reset")
+        v3.VBtn("fit the rest to the dragged points", size="x-small", variant="text",
+                classes="ml-1", click=f"trigger('photocal_fit', ['{view}'])",
+                id=f"photo-{view}-fit",
+                title="drag a few landmarks first: " + ", ".join(LANDMARKS[view]))
     with html.Div(v_if=ph, classes="d-flex align-center"):
         v3.VAutocomplete(label="add a point", v_model=(f"{ph}_add", None),
                          items=(f"{ph}.addable",), clearable=True, density="compact",
@@ -282,6 +287,7 @@ class PhotoPanel(Panel):
         self.server.trigger("photocal_add")(self.on_add)
         self.server.trigger("photocal_delete")(self.on_delete)
         self.server.trigger("photocal_reset")(self.on_reset)
+        self.server.trigger("photocal_fit")(self.on_fit)
         self.ctrl.photocal_calibrate = self.calibrate
         self.ctrl.photocal_save = self.save
         self.ctrl.photocal_use = self.use
@@ -381,6 +387,16 @@ class PhotoPanel(Panel):
             self.fail(exc)
             return
         self.state[keys.PHOTO_SEL] = None
+        self.refresh(view)
+
+    def on_fit(self, view: str) -> None:
+        """Place the points not dragged yet from the dragged landmarks (a camera fit)."""
+        try:
+            self.pc.fit_to_landmarks(view, self.ws.model)
+        except Exception as exc:
+            self.fail(exc)
+            return
+        self.state[keys.PHOTO_ERROR] = ""
         self.refresh(view)
 
     def _set_progress(self, fraction: float, text: str) -> None:
