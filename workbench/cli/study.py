@@ -97,8 +97,11 @@ def study(
                      methods=tuple(_split(method_names) or job.STUDY_METHODS),
                      faps=fap_list, fap_files=files, value=value, reference=reference)
     cache = None if no_cache else output / "cache"
-    result = run_study(plan, scheduler=scheduler, cache_dir=cache, progress=not as_json)
-    index = write_report(result, output, scheduler=scheduler, progress=not as_json)
+    with job.dask_client(scheduler) as client:  # one cluster for the units and the renders
+        result = run_study(plan, scheduler=scheduler, cache_dir=cache, progress=not as_json,
+                           client=client)
+        index = write_report(result, output, scheduler=scheduler, progress=not as_json,
+                             client=client)
     s = summary(result)
     if as_json:
         print_json({**s, "report": str(index), "results": str(output / "results.parquet")})
