@@ -99,8 +99,8 @@ def test_playback_keeps_wall_clock_time_and_pause_stops_on_the_frame_shown(page)
     page.wait_for_timeout(2000)  # a stretch of playback to count pictures over
     _unfocus(page)
     page.keyboard.press("Space")
-    t_pause = _now(page)
     page.locator("#play-btn .mdi-play").wait_for()
+    t_pause = _now(page)  # the page knows it paused
     paused_at = _frame(page)
     pictures = _pictures(page)
     played = [t for t in pictures[start:] if t <= t_pause]

@@ -36,7 +36,8 @@ document.addEventListener('keydown', (e) => {
   const tag = el ? el.tagName : '';
   if (tag === 'INPUT' || tag === 'TEXTAREA' || tag === 'SELECT' || (el && el.isContentEditable))
     return;
-  e.preventDefault();  // neither a click on a focused button nor a page scroll
+  e.preventDefault();  // neither a click on a focused button nor a page scroll,
+  e.stopPropagation();  // nor a key event for the view's interactor
   window.trame.trigger('toggle_play');
 }, true);
 """
