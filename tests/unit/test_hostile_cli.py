@@ -58,6 +58,20 @@ def test_markup_in_a_file_name_and_its_warnings_is_literal(monkeypatch, capsys, 
     assert f"warning: {p}:3: a value outside the standard's range" in out
 
 
+def test_paths_that_look_like_markup_are_printed_as_they_are(monkeypatch, capsys, tmp_path):
+    """A folder called "[/x]" made rich fail ("closing tag ... doesn't match") after the
+    picture was written; a table cell "[b]" vanished."""
+    from workbench.cli.core import out
+
+    odd = tmp_path / "[" / "x]:100:"
+    code, stdout, err = run_main(monkeypatch, capsys, "render", "generic-a", "--size", "64x48",
+                                 "-o", str(odd / "a.png"))
+    assert code == 0, err
+    assert stdout.strip() == f"wrote {odd / 'a.png'}"
+    out.print("[yellow]kept colour[/yellow] [b]part[/b] [bold]x[/bold]")
+    assert capsys.readouterr().out.strip() == "kept colour [b]part[/b] x"
+
+
 def test_json_help_does_not_invite_a_value(monkeypatch, capsys):
     code, out, _ = run_main(monkeypatch, capsys, "fap-info", "--help")
     assert code == 0

@@ -9,6 +9,7 @@ are imported inside the commands that need them, so ``facewb --help`` stays fast
 from __future__ import annotations
 
 import json
+import re
 import signal
 import sys
 import warnings
@@ -18,6 +19,7 @@ from typing import Annotated, Any
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from workbench.errors import WorkbenchError
@@ -30,11 +32,33 @@ app = typer.Typer(
     add_completion=False,
     pretty_exceptions_enable=False,
 )
-# emoji=False: ":100:" in a file name or a line of a file is text, not an emoji code.
-# Errors and warnings also print with markup off (see main, _show_warning): what
-# they quote from files and paths comes out literally.
-out = Console(emoji=False)
-err = Console(stderr=True, emoji=False)
+class _Console(Console):
+    """A console whose markup is only the commands' own style tags.
+
+    ``out.print(f"[yellow]{message}[/yellow]")`` keeps its colour, while any other
+    ``[...]`` in the text (a path such as ``/data/[/x]/a.png``, a part name, a line of a
+    file) is printed as it is instead of being taken for markup (or failing as a tag
+    that closes nothing); only text holding one of the five tags below exactly (say a
+    folder named ``[red]``) still loses it. ``emoji=False``: ":100:" in a file name is
+    text, not an emoji code.
+    """
+
+    _TAGS = re.compile(r"\[/?(?:bold|yellow|red|green|dim)?\]")
+
+    def render_str(self, text: str, *, markup: bool | None = None, **kwargs: Any):
+        if markup is not False and (markup or self._markup):
+            pieces, pos = [], 0
+            for m in self._TAGS.finditer(text):
+                if m.group() != "[]":
+                    pieces += [escape(text[pos:m.start()]), m.group()]
+                    pos = m.end()
+            text = "".join([*pieces, escape(text[pos:])])
+        return super().render_str(text, markup=markup, **kwargs)
+
+
+# Errors and warnings print with markup off altogether (see main, _show_warning).
+out = _Console(emoji=False)
+err = _Console(stderr=True, emoji=False)
 
 #: Largest picture side ``--size`` accepts, pixels (a 100000x100000 window aborts VTK).
 MAX_SIDE = 8192
