@@ -263,3 +263,11 @@ def test_iter_timed_bounds_gaps_when_asked():
         next(x for x in iter_timed(frames, max_gap=100) if x.number > 0)
     assert [f.number for f in iter_timed(frames[:1] + [
         frame_from_values({}, number=3)], max_gap=3)] == [0, 1, 2, 3]
+
+
+def test_a_value_to_refuse_after_one_warned_about_is_still_refused(tmp_path):
+    p = _put(tmp_path, "both.fap",
+             f"2.1 b 25 2\n{_mask(3)}\n0 5000\n{_mask(3)}\n1 1e9\n")
+    with pytest.warns(FapFormatWarning, match=r"both\.fap:3: a value outside"), \
+            pytest.raises(ParseError, match=r"both\.fap:5: expected a value for FAP 3 within"):
+        read_fap(p)

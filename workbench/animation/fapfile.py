@@ -186,6 +186,7 @@ class FapReader:
         self._header_line: int | None = None
         self._max_gap = max_gap_frames(None)  # until the header gives the rate
         self._extent = standard_extent()
+        self._refuse = REFUSE_FACTOR * self._extent
         try:
             if not stat.S_ISREG(os.stat(self.path).st_mode):  # /dev/zero: one endless line
                 raise ParseError(self.path, None, "a regular .fap file",
@@ -398,7 +399,10 @@ class FapReader:
                 k = int(np.flatnonzero(~np.isfinite(values))[0])
                 raise self._error(lineno, f"a finite number for FAP {k}",
                                   tokens[start + int(np.searchsorted(low_faps, k))])
-            if (np.abs(values[low_faps]) > self._extent[low_faps]).any():
+            size = np.abs(values[low_faps])
+            # once warned, only a value to refuse needs the slow path
+            if (size > self._extent[low_faps]).any() and (
+                    "range" not in self._warned or (size > self._refuse[low_faps]).any()):
                 self._check_range(lineno, values, mask, tokens[start:start + n_low], low_faps)
         self._prev_number = number
         self._prev_line = lineno
