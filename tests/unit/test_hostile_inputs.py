@@ -220,6 +220,17 @@ def test_devices_and_pipes_are_refused(tmp_path, reader):
         fap_info("/dev/zero")
 
 
+@pytest.mark.timeout(20)
+def test_photo_points_and_fba_streams_refuse_devices():
+    from workbench.coding.decode import decode_file
+    from workbench.coding.report import fba_info
+    from workbench.prepare.photos import read_photo_points
+
+    for read in (read_photo_points, decode_file, fba_info):
+        with pytest.raises(WorkbenchError, match=r"/dev/zero: .*regular"):
+            read("/dev/zero")
+
+
 def test_echoed_input_is_shortened_in_notes(tmp_path):
     p = tmp_path / "long.obj"
     unknown = "".join(f"kind{i} 1\n" for i in range(30))

@@ -44,6 +44,7 @@ from workbench.coding.fba import (
 )
 from workbench.coding.pframes import END, FULL, INTRA, STATUS_TEXT, decode_p_run
 from workbench.errors import ParseError
+from workbench.io.text import read_bytes
 
 #: Rows decoded per call of the P-frame kernel.
 CHUNK = 8192
@@ -464,7 +465,7 @@ def decode(data: bytes, *, resync: bool = False, file: str = "<stream>") -> Deco
 
 def decode_file(path: str | os.PathLike[str], *, resync: bool = False) -> Decoded:
     """Read and decode a ``.fba`` file (errors name it)."""
-    return decode(Path(path).read_bytes(), resync=resync, file=str(path))
+    return decode(read_bytes(Path(path)), resync=resync, file=str(path))
 
 
 class MessageDecoder:

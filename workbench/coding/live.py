@@ -39,6 +39,7 @@ from workbench.coding.bits import PREFIX, USER_DATA, start_code
 from workbench.coding.decode import MessageDecoder, StreamError
 from workbench.coding.encode import FRAME_TAG
 from workbench.errors import WorkbenchError
+from workbench.io.text import read_bytes
 
 #: Message header: send time (s, float64) and sequence number (uint32), big-endian.
 HEADER = struct.Struct(">dI")
@@ -110,7 +111,7 @@ def prepare(path: str | Path, quant: int = 4, intra_every: int = 25,
     path = Path(path)
     if path.suffix.lower() == ".fba":
         d = decode_file(path)
-        quant = first_quant(path.read_bytes())
+        quant = first_quant(read_bytes(path))
         seq = FapSequence(d.header(), d.frames)
     else:
         seq = read_fap(path)

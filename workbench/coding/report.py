@@ -17,6 +17,7 @@ from workbench.animation.fap import FapSequence, hold_values
 from workbench.coding import tables
 from workbench.coding.decode import Decoded, decode
 from workbench.coding.encode import Encoded
+from workbench.io.text import read_bytes
 
 #: The lip FAPs of the reference's "lip error": inner lip, jaw and chin 3-18, outer lip 51-60.
 LIP_FAPS = tuple(range(3, 19)) + tuple(range(51, 61))
@@ -90,7 +91,7 @@ def fba_info(path: str | os.PathLike[str]) -> dict[str, Any]:
     """Summarise a ``.fba`` stream with the keys of :func:`workbench.animation.fapfile.fap_info`
     (``version`` is ``"fba"``, ``warnings`` lists what ``resync`` skipped) plus ``bytes``,
     ``kbit_s``, ``intra_frames`` and ``losses``."""
-    data = Path(path).read_bytes()
+    data = read_bytes(Path(path))
     d = decode(data, resync=True, file=str(path))
     masked = [int(k) for k in np.flatnonzero(d.mask.any(axis=0))] if len(d) else []
     ranges = {}

@@ -44,6 +44,7 @@ import numpy as np
 
 from workbench.atomic import atomic_write
 from workbench.errors import ParseError, WorkbenchError
+from workbench.io.text import read_bytes
 from workbench.model import FaceModel, fp_sort_key
 
 FORMAT = "facewb-photo-points"
@@ -99,11 +100,11 @@ def read_photo_points(path: str | Path) -> PhotoPoints:
 
     path = Path(path)
     try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
+        doc = json.loads(read_bytes(path).decode("utf-8"))
     except json.JSONDecodeError as exc:
         raise ParseError(path, exc.lineno, "valid JSON", exc.msg) from None
-    except OSError as exc:
-        raise WorkbenchError(f"{path}: cannot read ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise ParseError(path, None, "UTF-8 JSON", f"byte 0x{exc.object[exc.start]:02x}") from None
     if not isinstance(doc, dict) or doc.get("format") != FORMAT:
         raise ParseError(path, None, f'a JSON object with "format": "{FORMAT}"')
     if doc.get("version") != VERSION:
