@@ -11,8 +11,8 @@ import pyvista as pv
 
 from workbench import mpeg4
 from workbench.animation.fap import FapSequence, FapStream, frame_from_values, iter_held
-from workbench.errors import WorkbenchError
 from workbench.view.plugin import Label, Layer, LayerMesh, Param, PluginParamError
+from workbench.view.toolkit import fap_list, polylines
 
 DEFAULT_FAPS = "3,4,5,12"
 MAX_TRACKS = 6
@@ -43,30 +43,6 @@ def demo_sequence() -> FapSequence:
               for i, r in enumerate(rows)]
     return FapSequence(FapStream("2.1", "viseme-demo", 25.0, len(frames), 0), frames)
 
-
-def _lines(points: list[np.ndarray]) -> pv.PolyData:
-    pts = np.concatenate(points) if points else np.zeros((0, 3))
-    cells, start = [], 0
-    for p in points:
-        cells += [len(p), *range(start, start + len(p))]
-        start += len(p)
-    return pv.PolyData(pts, lines=np.array(cells, dtype=np.int64))
-
-
-def _faps(text: str) -> list[int]:
-    out = []
-    for key in (k.strip() for k in str(text).split(",") if k.strip()):
-        try:
-            f = mpeg4.fap(int(key) if key.isdigit() else key)
-        except WorkbenchError as exc:
-            raise PluginParamError(f"parameter faps: {exc}") from None
-        if f.number < 3:
-            raise PluginParamError(f"parameter faps: FAP {f.number} is high-level")
-        if f.number not in out:
-            out.append(f.number)
-    if not 1 <= len(out) <= MAX_TRACKS:
-        raise PluginParamError(f"parameter faps: give 1 to {MAX_TRACKS} FAPs, got {len(out)}")
-    return out
 
 
 class CodingError:
@@ -107,7 +83,7 @@ class CodingError:
         from workbench.coding.encode import EncodeOptions, encode
         from workbench.coding.report import coding_report, error_matrix
 
-        numbers = _faps(faps)
+        numbers = fap_list(faps, MAX_TRACKS)
         seq = read_fap(Path(file)) if file else demo_sequence()
         if not len(seq):
             raise PluginParamError(f"parameter file: {file} has no frames")
@@ -168,7 +144,7 @@ class CodingError:
             lx = c[0] + AREA[0] * r + (k % LEGEND_COLUMNS) * width
             ly = c[1] + (LEGEND_Y - LEGEND_ROW * (k // LEGEND_COLUMNS)) * r
             samples.append(np.array([[lx, ly, z], [lx + LEGEND_LINE * r, ly, z]]))
-        lines = _lines([at(t, orig[:, f]) for f in numbers]
+        lines = polylines([at(t, orig[:, f]) for f in numbers]
                        + [at_err(t, diff[:, k]) for k in range(len(numbers))] + samples)
         lines.point_data["FAP"] = np.concatenate(
             [np.tile(np.repeat(np.arange(1, len(numbers) + 1), n), 2),
@@ -181,7 +157,7 @@ class CodingError:
         dots.point_data["FAP"] = np.repeat(np.arange(1, len(numbers) + 1), n)
         layer.meshes.append(LayerMesh(dots, scalars="FAP", categories=names, style="points",
                                       point_size=5.0, show_scalar_bar=False))
-        frames = _lines([at(np.array([0, n - 1, n - 1, 0, 0]),
+        frames = polylines([at(np.array([0, n - 1, n - 1, 0, 0]),
                             np.array([vmin, vmin, vmax, vmax, vmin])),
                          at_err(np.array([0, n - 1]), np.zeros(2)),
                          at(np.array([worst, worst]), np.array([vmin, vmax]))])

@@ -5,11 +5,11 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-import pyvista as pv
 
 from workbench import mpeg4
 from workbench.errors import WorkbenchError
-from workbench.view.plugin import Label, Layer, LayerMesh, Param, PluginParamError
+from workbench.view.plugin import Label, Layer, LayerMesh, Param
+from workbench.view.toolkit import fap_list, polylines
 
 #: Default FAPs drawn: jaw, inner lip middles, a corner, lower-lip protrusion.
 DEFAULT_FAPS = "3,4,5,6,16"
@@ -28,24 +28,6 @@ GRID_COLOR = (0.8, 0.8, 0.8)
 CLOSURE_COLOR = (0.85, 0.2, 0.2)
 
 
-def parse_faps(text: str) -> list[int]:
-    """``"3,4,open_jaw"`` -> FAP numbers (low-level only, at most :data:`MAX_TRACKS`)."""
-    out: list[int] = []
-    for key in (k.strip() for k in str(text).split(",")):
-        if not key:
-            continue
-        try:
-            f = mpeg4.fap(int(key) if key.isdigit() else key)
-        except WorkbenchError as exc:
-            raise PluginParamError(f"parameter faps: {exc}") from None
-        if f.number < 3:
-            raise PluginParamError(f"parameter faps: FAP {f.number} is high-level")
-        if f.number not in out:
-            out.append(f.number)
-    if not out or len(out) > MAX_TRACKS:
-        raise PluginParamError(f"parameter faps: give 1 to {MAX_TRACKS} FAPs, got {len(out)}")
-    return out
-
 
 def _ascii_text(text: str) -> str:
     """The text for picture titles: Chinese as its pinyin (the renderer's font has no CJK)."""
@@ -58,15 +40,6 @@ def _ascii_text(text: str) -> str:
     except WorkbenchError:
         return text.encode("ascii", "replace").decode()
 
-
-def _lines(points: list[np.ndarray]) -> pv.PolyData:
-    """One polyline per (k, 3) array, in a single dataset."""
-    pts = np.concatenate(points) if points else np.zeros((0, 3))
-    cells, start = [], 0
-    for p in points:
-        cells += [len(p), *range(start, start + len(p))]
-        start += len(p)
-    return pv.PolyData(pts, lines=np.array(cells, dtype=np.int64))
 
 
 class FapTracks:
@@ -114,7 +87,7 @@ class FapTracks:
         """The chart layer (see the class docstring)."""
         from workbench.speech.say import say
 
-        numbers = parse_faps(faps)
+        numbers = fap_list(faps, MAX_TRACKS)
         modes = [coarticulation, not coarticulation] if compare else [coarticulation]
         utts = [say(session.model, text, lang=lang, fps=fps, coarticulation=c) for c in modes]
         lo, hi = session.model.bounds
@@ -160,7 +133,7 @@ class FapTracks:
             lx = x0 + (k % LEGEND_COLUMNS) * step
             ly = c[1] + (LEGEND_Y - LEGEND_ROW * (k // LEGEND_COLUMNS)) * r
             samples.append(np.array([[lx, ly, z], [lx + LEGEND_LINE * r, ly, z]]))
-        tracks = _lines([at(utt.times_ms, utt.values[:, f]) for f in numbers] + samples)
+        tracks = polylines([at(utt.times_ms, utt.values[:, f]) for f in numbers] + samples)
         n = len(utt.times_ms)
         tracks.point_data["FAP"] = np.concatenate(
             [np.full(n, k + 1) for k in range(len(numbers))]
@@ -171,7 +144,7 @@ class FapTracks:
                                       show_scalar_bar=False))
         layer.labels.append(Label(np.array([p[1] + [0.02 * r, 0.0, 0.0] for p in samples]),
                                   names, viewport=viewport))
-        frame = _lines([at(np.array([0.0, span, span, 0.0, 0.0]),
+        frame = polylines([at(np.array([0.0, span, span, 0.0, 0.0]),
                            np.array([vmin, vmin, vmax, vmax, vmin])),
                         at(np.array([0.0, span]), np.zeros(2))])
         layer.meshes.append(LayerMesh(frame, color=FRAME_COLOR, line_width=1.5,
@@ -181,13 +154,13 @@ class FapTracks:
         grid = [np.array([[p[0], y0 - tick, z], [p[0], y0, z]])
                 for p in at(np.array(edges), np.full(len(edges), vmin))]
         if grid:
-            layer.meshes.append(LayerMesh(_lines(grid), color=GRID_COLOR, line_width=1.0,
+            layer.meshes.append(LayerMesh(polylines(grid), color=GRID_COLOR, line_width=1.0,
                                           viewport=viewport, smooth_shading=False))
         closures = [u.centre_ms for u in utt.units if u.klass == "bilabial"]
         if closures:
             marks = [np.array([[p[0], y0, z], [p[0], y1, z]])
                      for p in at(np.array(closures), np.full(len(closures), vmin))]
-            layer.meshes.append(LayerMesh(_lines(marks), color=CLOSURE_COLOR, line_width=1.0,
+            layer.meshes.append(LayerMesh(polylines(marks), color=CLOSURE_COLOR, line_width=1.0,
                                           opacity=0.5, viewport=viewport, smooth_shading=False))
         if not labels:
             return

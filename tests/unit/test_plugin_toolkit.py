@@ -116,3 +116,24 @@ def test_fap_params_are_the_arguments_of_fap_request():
     assert [p.name for p in params] == [k for k in request if k not in ("session", "models")]
     assert params[0].default == 4 and "lower_t_midlip" in params[0].description
     assert params[1].default == 200.0 and params[2].default is False
+
+
+def test_fap_list_names_and_numbers_once_each_within_the_limit():
+    from workbench.view.plugin import PluginParamError
+    from workbench.view.toolkit import fap_list
+
+    assert fap_list("3, open_jaw,4,,5", 3) == [3, 4, 5]
+    for bad, why in (("viseme", "high-level"), ("3,4,5,6", "give 1 to 3"), ("", "give 1 to 3"),
+                     ("no_such_fap", "parameter faps")):
+        with pytest.raises(PluginParamError, match=why):
+            fap_list(bad, 3)
+
+
+def test_polylines_keep_each_track_as_one_line():
+    from workbench.view.toolkit import polylines
+
+    a, b = np.zeros((3, 3)), np.ones((2, 3))
+    lines = polylines([a, b])
+    assert lines.n_points == 5 and lines.n_lines == 2
+    assert lines.lines.tolist() == [3, 0, 1, 2, 2, 3, 4]
+    assert polylines([]).n_points == 0

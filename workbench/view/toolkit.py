@@ -47,11 +47,13 @@ __all__ = [
     "NEUTRAL_GREY",
     "Session",
     "accessory_meshes",
+    "fap_list",
     "fap_params",
     "fap_request",
     "feature_point_arg",
     "local_hops",
     "outward_normals",
+    "polylines",
     "rig_sibson",
     "sibson_field",
     "site_index",
@@ -141,6 +143,42 @@ def accessory_meshes(
         V = None if vertices is None else vertices[p.name]
         out.append(LayerMesh(part_to_polydata(p, V), color=c, show_scalar_bar=False))
     return out
+
+
+def fap_list(text: str, limit: int, param: str = "faps") -> list[int]:
+    """A plugin parameter naming low-level FAPs, ``"3,4,open_jaw"`` -> FAP numbers.
+
+    Repeats are dropped; FAPs 1 and 2 (viseme, expression) and more than ``limit`` FAPs are
+    refused with a :class:`~workbench.view.plugin.PluginParamError` naming ``param``.
+    """
+    from workbench import mpeg4
+
+    out: list[int] = []
+    for key in (k.strip() for k in str(text).split(",") if k.strip()):
+        try:
+            f = mpeg4.fap(int(key) if key.isdigit() else key)
+        except WorkbenchError as exc:
+            raise PluginParamError(f"parameter {param}: {exc}") from None
+        if f.number < 3:
+            raise PluginParamError(f"parameter {param}: FAP {f.number} is high-level")
+        if f.number not in out:
+            out.append(f.number)
+    if not 1 <= len(out) <= limit:
+        raise PluginParamError(f"parameter {param}: give 1 to {limit} FAPs, got {len(out)}")
+    return out
+
+
+def polylines(points: list[np.ndarray]) -> pv.PolyData:
+    """One polyline per (k, 3) array of points, all in a single dataset (for charts)."""
+    import pyvista as pv
+
+    pts = np.concatenate(points) if points else np.zeros((0, 3))
+    cells: list[int] = []
+    start = 0
+    for p in points:
+        cells += [len(p), *range(start, start + len(p))]
+        start += len(p)
+    return pv.PolyData(pts, lines=np.array(cells, dtype=np.int64))
 
 
 def fap_params(fap: int = 3, value: float = 512.0) -> tuple[Param, Param, Param]:
