@@ -228,10 +228,14 @@ def standard(
 
 @app.command("fap-info")
 def fap_info(
-    file: Annotated[Path, typer.Argument(help=".fap file")], as_json: JsonOpt = False
+    file: Annotated[Path, typer.Argument(help=".fap file or .fba stream")],
+    as_json: JsonOpt = False,
 ) -> None:
-    """Header, frame count, masked FAPs and value ranges of a .fap file."""
-    from workbench.animation.fapfile import fap_info as run_info
+    """Header, frame count, masked FAPs and value ranges of a .fap file or .fba stream."""
+    if file.suffix.lower() == ".fba":
+        from workbench.coding.report import fba_info as run_info
+    else:
+        from workbench.animation.fapfile import fap_info as run_info
 
     d = run_info(file)
     if as_json:
