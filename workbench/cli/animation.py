@@ -12,6 +12,7 @@ from rich.table import Table
 from workbench.cli.core import (
     FapOpt,
     JsonOpt,
+    MethodOpt,
     ModelArg,
     PointsOpt,
     SizeOpt,
@@ -71,8 +72,7 @@ def pose(
         typer.Option("--report", help="Write per-part flipped triangles, moved vertices and "
                      "largest displacement (model units) as JSON."),
     ] = None,
-    method: Annotated[str, typer.Option(
-        "--method", help="Deformation method (see facewb methods).")] = "workbench",
+    method: MethodOpt = "workbench",
 ) -> None:
     """Pose a model with FAP values and render it (e.g. --fap open_jaw=512)."""
     from workbench import mpeg4
@@ -132,8 +132,7 @@ def animate(
     points: PointsOpt = None,
     size: SizeOpt = "640x480",
     view: ViewOpt = View.front,
-    method: Annotated[str, typer.Option(
-        "--method", help="Deformation method (see facewb methods).")] = "workbench",
+    method: MethodOpt = "workbench",
 ) -> None:
     """Play a .fap file on a model into an MP4 video or PNG frames (with a progress bar)."""
     from workbench.animation.fap import check_fps, iter_held, iter_timed

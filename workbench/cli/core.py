@@ -85,6 +85,9 @@ class View(str, Enum):
 
 
 ViewOpt = Annotated[View, typer.Option("--view", help="Camera: front, side, three-quarter.")]
+MethodOpt = Annotated[
+    str, typer.Option("--method", help="Deformation method of the rigs (see facewb methods).")
+]
 
 
 class Table_(str, Enum):

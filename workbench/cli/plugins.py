@@ -11,6 +11,7 @@ from rich.table import Table
 from workbench.cli.core import (
     FapOpt,
     JsonOpt,
+    MethodOpt,
     ModelArg,
     PointsOpt,
     SizeOpt,
@@ -84,8 +85,7 @@ def show(
     points: PointsOpt = None,
     size: SizeOpt = "800x600",
     view: ViewOpt = View.front,
-    method: Annotated[str, typer.Option(
-        "--method", help="Deformation method of the rigs (see facewb methods).")] = "workbench",
+    method: MethodOpt = "workbench",
 ) -> None:
     """Render any plugin's layer offscreen to a PNG."""
     from workbench.api import Workbench
