@@ -20,6 +20,7 @@ REPO = Path(__file__).resolve().parents[2]
 #: except that stages sharing a rank are independent of each other.
 RANKS: list[tuple[str, ...]] = [
     ("errors",),
+    ("entrypoints",),
     ("interrupts",),
     ("atomic",),
     ("geometry",),

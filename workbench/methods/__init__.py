@@ -19,10 +19,9 @@ app's method chooser, the study). Calling one::
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from importlib import metadata
 from typing import Any
 
+from workbench.entrypoints import Entry, declared, load_entry
 from workbench.errors import WorkbenchError
 from workbench.methods.base import (
     Method,
@@ -59,29 +58,15 @@ class MethodLoadError(WorkbenchError):
     """A method is unknown, failed to import, or does not satisfy :class:`Method`."""
 
 
-@dataclass(frozen=True)
-class MethodEntry:
-    """A declared method: its name, ``module:attr`` target and the distribution providing it."""
+#: A declared method: its name, ``module:attr`` target and the distribution providing it.
+MethodEntry = Entry
 
-    name: str
-    target: str
-    distribution: str | None
-
-
-def _entry_points() -> list[metadata.EntryPoint]:
-    return list(metadata.entry_points(group=METHOD_GROUP))
+_LOADED: dict[str, Method] = {}
 
 
 def discover() -> dict[str, MethodEntry]:
     """Declared methods by name, without importing any of them."""
-    found = {}
-    for ep in _entry_points():
-        dist = getattr(ep, "dist", None)
-        found[ep.name] = MethodEntry(ep.name, ep.value, dist.name if dist is not None else None)
-    return dict(sorted(found.items()))
-
-
-_LOADED: dict[str, Method] = {}
+    return declared(METHOD_GROUP)
 
 
 def load_method(name: str) -> Method:
@@ -93,27 +78,9 @@ def load_method(name: str) -> Method:
         Unknown name (the known ones listed), the import raised, or the object lacks
         ``name``/``description``/``parameters``/``weights``.
     """
-    if name in _LOADED:
-        return _LOADED[name]
-    eps = {ep.name: ep for ep in _entry_points()}
-    if name not in eps:
-        known = ", ".join(sorted(eps)) or "none installed"
-        raise MethodLoadError(f"no deformation method named {name!r} (methods: {known})")
-    ep = eps[name]
-    try:
-        obj = ep.load()
-        method = obj() if isinstance(obj, type) else obj
-    except Exception as exc:  # a broken method must not take the workbench down
-        raise MethodLoadError(
-            f"method {name!r} ({ep.value}) failed to load: {type(exc).__name__}: {exc}"
-        ) from exc
-    if not isinstance(method, Method):
-        missing = [a for a in ("name", "description", "parameters", "weights")
-                   if not hasattr(method, a)]
-        raise MethodLoadError(f"method {name!r} ({ep.value}) does not satisfy the method "
-                              f"contract (missing: {', '.join(missing)})")
-    _LOADED[name] = method
-    return method
+    return load_entry(METHOD_GROUP, name, kind="method", noun="deformation method",
+                      error=MethodLoadError, contract=Method,
+                      required=("name", "description", "parameters", "weights"), cache=_LOADED)
 
 
 def describe() -> list[dict[str, Any]]:

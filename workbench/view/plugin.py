@@ -60,6 +60,7 @@ from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from workbench.entrypoints import Entry, declared, load_entry
 from workbench.errors import WorkbenchError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -307,29 +308,15 @@ def run_plugin(plugin: Plugin, session: Session, **params: Any) -> Layer:
 # -- discovery --------------------------------------------------------------
 
 
-@dataclass(frozen=True)
-class PluginEntry:
-    """A declared plugin: its name, ``module:attr`` target and the distribution providing it."""
+#: A declared plugin: its name, ``module:attr`` target and the distribution providing it.
+PluginEntry = Entry
 
-    name: str
-    target: str
-    distribution: str | None
-
-
-def _entry_points() -> list[metadata.EntryPoint]:
-    return list(metadata.entry_points(group=PLUGIN_GROUP))
+_LOADED: dict[str, Plugin] = {}
 
 
 def discover() -> dict[str, PluginEntry]:
     """Declared plugins by name, without importing any of them."""
-    found: dict[str, PluginEntry] = {}
-    for ep in _entry_points():
-        dist = getattr(ep, "dist", None)
-        found[ep.name] = PluginEntry(ep.name, ep.value, dist.name if dist is not None else None)
-    return dict(sorted(found.items()))
-
-
-_LOADED: dict[str, Plugin] = {}
+    return declared(PLUGIN_GROUP)
 
 
 def load_plugin(name: str) -> Plugin:
@@ -341,29 +328,9 @@ def load_plugin(name: str) -> Plugin:
         Unknown name, the import raised (its error is in the message), or the
         object does not satisfy :class:`Plugin`.
     """
-    if name in _LOADED:
-        return _LOADED[name]
-    eps = {ep.name: ep for ep in _entry_points()}
-    if name not in eps:
-        known = ", ".join(sorted(eps)) or "none installed"
-        raise PluginLoadError(f"no plugin named {name!r} (plugins: {known})")
-    ep = eps[name]
-    try:
-        obj = ep.load()
-        plugin = obj() if isinstance(obj, type) else obj
-    except Exception as exc:  # a broken plugin must not take the workbench down
-        raise PluginLoadError(
-            f"plugin {name!r} ({ep.value}) failed to load: {type(exc).__name__}: {exc}"
-        ) from exc
-    if not isinstance(plugin, Plugin):
-        missing = [a for a in ("name", "title", "description", "parameters", "compute")
-                   if not hasattr(plugin, a)]
-        raise PluginLoadError(
-            f"plugin {name!r} ({ep.value}) does not satisfy the plugin contract "
-            f"(missing: {', '.join(missing)})"
-        )
-    _LOADED[name] = plugin
-    return plugin
+    return load_entry(PLUGIN_GROUP, name, kind="plugin", error=PluginLoadError, contract=Plugin,
+                      required=("name", "title", "description", "parameters", "compute"),
+                      cache=_LOADED)
 
 
 def available() -> list[tuple[PluginEntry, Plugin | None, str | None]]:
