@@ -27,6 +27,7 @@ OUT = REPO / "docs" / "img" / "architecture-stages.png"
 #: What each stage is for, one short line (the boxes' subtitles).
 ROLE = {
     "errors": "one error family",
+    "entrypoints": "registries: plugins, methods",
     "interrupts": "Ctrl-C and SIGTERM, never lost",
     "atomic": "complete files or none",
     "geometry": "face-agnostic mesh maths",
@@ -46,7 +47,7 @@ ROLE = {
     "cli": "facewb commands",
 }
 #: Face-agnostic stages (drawn apart in colour: they never import the face layers).
-AGNOSTIC = {"errors", "interrupts", "atomic", "geometry"}
+AGNOSTIC = {"errors", "entrypoints", "interrupts", "atomic", "geometry"}
 COLOURS = {"agnostic": "#dfe9f5", "face": "#f7e6d4", "front": "#e3f1df", "plugins": "#efe1f2"}
 FRONT = {"view", "study", "app", "api", "cli"}
 
