@@ -18,6 +18,7 @@ from browsing import (
     PAGE_TIMEOUT_MS,
     choose,
     docs_screenshot,
+    goto_workbench,
     image_difference,
     view_image,
     wait_for_change,
@@ -210,3 +211,20 @@ def test_side_panels_collapse_and_the_view_widens(page):
         "(w) => document.querySelector('#view').getBoundingClientRect().width < w + 10",
         arg=width)
 
+
+
+def test_a_page_load_logs_no_405_and_no_resize_loop(browser, server_url, page):
+    """Issue 18 item 10: the trame client's launcher request is answered (no 405) and no
+    "ResizeObserver loop" errors; checked on a second page after the module's one left."""
+    page.context.close()
+    context = browser.new_context(viewport={"width": 800, "height": 600})
+    try:
+        pg = context.new_page()
+        pg.set_default_timeout(PAGE_TIMEOUT_MS)
+        messages = []
+        pg.on("console", lambda m: messages.append(f"{m.type}: {m.text}"))
+        goto_workbench(pg, server_url)
+        wait_for_picture(pg)
+        assert not [m for m in messages if "405" in m or "ResizeObserver" in m], messages
+    finally:
+        context.close()

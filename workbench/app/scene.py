@@ -81,6 +81,7 @@ class SceneView:
         self.pictures = 0
         self._sent_at: float | None = None  # when the picture on its way was sent
         self._stale = False  # the view changed while a picture was on its way
+        self._patched = None  # the image delivery whose pushes go through send_picture
 
     def ui(self) -> None:
         """Add the camera toolbar and the view widget (inside the page's main area)."""
@@ -118,8 +119,31 @@ class SceneView:
         protocol = self.app.server.protocol
         if protocol is None:
             return None
-        return next((p for p in protocol.getLinkProtocols()
-                     if isinstance(p, vtkWebPublishImageDelivery)), None)
+        delivery = next((p for p in protocol.getLinkProtocols()
+                         if isinstance(p, vtkWebPublishImageDelivery)), None)
+        if delivery is not None and delivery is not self._patched:
+            self._take_over(delivery)
+        return delivery
+
+    def _take_over(self, delivery) -> None:
+        """Route trame-vtk's own picture pushes (camera drags, resizes, mouse events) for this
+        view through :meth:`send_picture`: its threaded encoder could otherwise publish an
+        older picture after a newer one (a click's label drawn, then the picture from the
+        mouse-up before it)."""
+        own = delivery.push_render
+
+        def push_render(v_id, ignore_animation=False, stale_count=0):
+            rw = self.app.ws.plotter.render_window
+            if str(v_id) == str(delivery.get_global_id(rw)):
+                size = delivery.tracking_views.get(v_id, {}).get("originalSize")
+                if size and size[0] > 10 and size[1] > 10 and list(rw.GetSize()) != list(size):
+                    rw.SetSize(int(size[0]), int(size[1]))  # the page's view size
+                self.send_picture()
+                return None
+            return own(v_id, ignore_animation, stale_count)
+
+        delivery.push_render = push_render
+        self._patched = delivery
 
     def send_picture(self) -> bool:
         """Render, encode and publish the picture now; ``False`` when no page listens."""

@@ -219,6 +219,9 @@ class WorkbenchApp:
         if self.token:  # first: a request without the token learns nothing else
             web.app.middlewares.append(token_middleware(self.token))
         web.app.middlewares.append(gate_middleware(self.gate))
+        # the trame client first asks a ParaView-style launcher where to connect (POST
+        # /paraview/) and falls back to /ws when that fails: answer it, no 405 on each load
+        web.app.router.add_post("/paraview/", _session_url)
 
     # -- the page --------------------------------------------------------------------
     def take_screenshot(self) -> None:
@@ -329,6 +332,15 @@ class WorkbenchApp:
                                              color="primary", classes="mr-2")
                         html.Span(f"{{{{ {keys.RIG_STATUS} }}}}", classes="text-body-2")
                     self.scene.ui()
+
+
+async def _session_url(request):
+    """The launcher answer: the websocket next to the page (``…/paraview/`` -> ``…/ws``)."""
+    from aiohttp import web
+
+    scheme = "wss" if request.secure else "ws"
+    base = request.path[: -len("paraview/")]
+    return web.json_response({"sessionURL": f"{scheme}://{request.host}{base}ws"})
 
 
 def make_app(model_spec: str | None = None, port: int = 0, host: str = "127.0.0.1",

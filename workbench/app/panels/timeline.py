@@ -217,10 +217,11 @@ class TimelinePanel(Panel):
 
         client.Script(SHORTCUTS_JS)
         n, i = keys.TIMELINE_N, keys.FRAME_INDEX
-        with html.Div(classes="d-flex align-center"):
+        with html.Div(classes="d-flex align-center flex-wrap"):  # narrow pages: two rows
             v3.VFileInput(label="Load a .fap file", v_model=(keys.FAP_UPLOAD,), accept=".fap",
                           density="compact", show_size=True, hide_details=True,
-                          id="fap-upload", style="max-width: 320px;", classes="mr-2")
+                          id="fap-upload", style="min-width: 220px; max-width: 320px;",
+                          classes="mr-2")
             with html.Div(classes="d-flex align-center", v_if=n):
                 v3.VBtn(icon="mdi-step-backward", click=(self.ctrl.step, "[-1]"),
                         size="small", variant="text", id="step-back")
