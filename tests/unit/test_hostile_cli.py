@@ -222,3 +222,23 @@ def test_info_keeps_long_part_names_whole_at_80_columns(monkeypatch, capsys, tmp
     assert exit_.value.code in (0, None)
     assert name in out and "…" not in out
     assert max(len(line) for line in out.splitlines()) <= 80
+
+
+def test_animate_counts_the_pictures_it_plays_not_the_header(monkeypatch, capsys, tmp_path):
+    # frames 0 and 10 with a header saying 2: the gap is held in time, 11 pictures are played,
+    # and the progress bar is told 11
+    import workbench.view.render as render
+
+    seen: dict[str, int] = {}
+
+    def fake_animate(rig, frames, output, *, n_frames=None, **_):
+        seen["n_frames"], seen["played"] = n_frames, sum(1 for _ in frames)
+        Path(output).write_bytes(b"")
+
+    monkeypatch.setattr(render, "animate", fake_animate)
+    fap = _small_fap(tmp_path / "gap.fap", last=10)
+    code, out, err = run_main(monkeypatch, capsys, "animate", "generic-a", str(fap),
+                              "-o", str(tmp_path / "gap.mp4"))
+    assert code == 0, err
+    assert seen == {"n_frames": 11, "played": 11}
+    assert "(11 frames at 25 fps)" in out

@@ -136,7 +136,7 @@ def animate(
 ) -> None:
     """Play a .fap file on a model into an MP4 video or PNG frames (with a progress bar)."""
     from workbench.animation.fap import check_fps, iter_held, iter_timed
-    from workbench.animation.fapfile import open_fap
+    from workbench.animation.fapfile import fap_info, open_fap
     from workbench.datasets import resolve_model
     from workbench.interrupts import checked
     from workbench.methods import build as build_method_rig
@@ -155,6 +155,9 @@ def animate(
             shown += 1
             yield f
 
+    # the progress bar counts the pictures played (gaps held in time), not the header's
+    # frame count: one streaming pass over the file first, cheap next to rendering
+    played = fap_info(fap_file)["played_frames"]
     with open_fap(fap_file) as reader:
         header = reader.header
         rate = fps or header.fps
@@ -170,7 +173,7 @@ def animate(
             fps=rate,
             size=wh,
             view=view.value,
-            n_frames=header.n_frames,
+            n_frames=played,
         )
     out.print(f"wrote {output} ({shown} frames at {rate:g} fps)")
 
