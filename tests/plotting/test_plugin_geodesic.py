@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-from collections import deque
-
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from oracles import bfs_hops
 
 from workbench.datasets import resolve_model
 from workbench.io import load_model
@@ -62,23 +61,6 @@ def flat():
 def field(layer, name):
     return np.asarray(layer.meshes[0].dataset.point_data[name])
 
-
-def bfs_hops(F, n, source):
-    nb = [set() for _ in range(n)]
-    for a, b, c in F:
-        for i, j in ((a, b), (b, c), (c, a)):
-            nb[i].add(j)
-            nb[j].add(i)
-    hops = np.full(n, np.inf)
-    hops[source] = 0
-    queue = deque([source])
-    while queue:
-        u = queue.popleft()
-        for w in nb[u]:
-            if hops[w] == np.inf:
-                hops[w] = hops[u] + 1
-                queue.append(w)
-    return hops
 
 
 # -- numbers -------------------------------------------------------------------------

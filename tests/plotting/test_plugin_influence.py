@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import heapq
-from collections import deque
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from oracles import bfs_hops, neighbours
 
 from workbench.datasets import resolve_model
 from workbench.geometry.cage import enclosing_cage
@@ -43,29 +43,6 @@ def arrays(layer):
     return out
 
 
-def neighbours(F, n):
-    nb = [set() for _ in range(n)]
-    for a, b, c in F:
-        for i, j in ((a, b), (b, c), (c, a)):
-            if i != j:
-                nb[i].add(j)
-                nb[j].add(i)
-    return nb
-
-
-def bfs_hops(F, n, source):
-    """Hop counts by breadth-first search (inf where unreachable)."""
-    nb = neighbours(F, n)
-    hops = np.full(n, np.inf)
-    hops[source] = 0
-    queue = deque([source])
-    while queue:
-        u = queue.popleft()
-        for w in nb[u]:
-            if hops[w] == np.inf:
-                hops[w] = hops[u] + 1
-                queue.append(w)
-    return hops
 
 
 def dijkstra_lengths(V, F, source):

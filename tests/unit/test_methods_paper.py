@@ -9,10 +9,9 @@ coordinates from the explicit Voronoi-cell volumes of
 
 from __future__ import annotations
 
-from collections import deque
-
 import numpy as np
 import pytest
+from oracles import bfs_hops
 from slit_face import slit_face
 
 from workbench import methods
@@ -29,24 +28,6 @@ POINTS = ("2.2", "5.1")  # upper lip middle (beside the slit), a cheek point
 def face():
     return slit_face(8.0, name="paper-oracle")
 
-
-def bfs_hops(F: np.ndarray, n: int, seed: int) -> np.ndarray:
-    """Hops from ``seed`` by a plain breadth-first walk over the triangle edges."""
-    nbrs = [set() for _ in range(n)]
-    for a, b, c in F:
-        nbrs[a] |= {b, c}
-        nbrs[b] |= {a, c}
-        nbrs[c] |= {a, b}
-    hops = np.full(n, np.inf)
-    hops[seed] = 0
-    todo = deque([seed])
-    while todo:
-        v = todo.popleft()
-        for w in nbrs[v]:
-            if hops[w] == np.inf:
-                hops[w] = hops[v] + 1
-                todo.append(w)
-    return hops
 
 
 def test_paper_is_hop_region_cap_natural_neighbours_with_raw_sibson_weights(face):
