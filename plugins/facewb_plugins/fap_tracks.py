@@ -68,7 +68,7 @@ class FapTracks:
         "(no co-articulation) tracks."
     )
     #: docs/make_gallery.py
-    gallery = {"model": "generic-a", "params": {"compare": True}, "view": "front"}
+    gallery = {"model": "generic-a", "view": "front"}
     parameters = (
         Param("text", "str", "Bob may pay Pam", "what to say (English, 汉字 or pinyin)"),
         Param("lang", "choice", "en", "language", choices=("en", "en-us", "zh")),
