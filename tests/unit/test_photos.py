@@ -12,7 +12,6 @@ import json
 
 import numpy as np
 import pytest
-from photoshoot import render_photo
 from synthetic import blob_model
 
 from workbench.errors import ParseError, WorkbenchError
@@ -24,6 +23,7 @@ from workbench.prepare.photos import (
     targets_from_photos,
     write_photo_points,
 )
+from workbench.view.photoshoot import render_photo
 
 
 def _mask(png):

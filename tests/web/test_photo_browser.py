@@ -24,10 +24,10 @@ from browsing import (
     wait_for_change,
     wait_for_picture,
 )
-from photoshoot import render_photo
 
 from workbench.datasets import resolve_model
 from workbench.prepare.photos import read_photo_points, write_photo_points
+from workbench.view.photoshoot import render_photo
 
 #: Calibration plus four renders on a loaded 2-core machine; Use builds a rig.
 CALIBRATE_TIMEOUT_MS = 120_000

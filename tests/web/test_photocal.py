@@ -21,7 +21,6 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from photoshoot import render_photo
 
 from workbench.app.photocal import (
     PhotoCalibration,
@@ -36,6 +35,7 @@ from workbench.datasets import resolve_model
 from workbench.errors import ParseError, WorkbenchError
 from workbench.model import fp_sort_key
 from workbench.prepare.photos import read_photo_points, write_photo_points
+from workbench.view.photoshoot import render_photo
 
 SIZE = (480, 480)
 
