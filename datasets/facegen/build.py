@@ -23,6 +23,9 @@ from workbench.model import FaceModel, FeaturePoint, Part, Provenance
 #: Where the head's free feature point 7.1 (top of the spine, centre of head
 #: rotation) is: the origin of the generated models' coordinates.
 HEAD_CENTRE = (0.0, 0.0, 0.0)
+#: Gap (mm) between the neutral tongue tip 6.1 and the back of the lower incisal edge: the
+#: tip touches the teeth without the two meshes meeting.
+TONGUE_CLEARANCE = 0.1
 
 
 @dataclass
@@ -225,9 +228,12 @@ def make_head(name: str) -> tuple[FaceModel, Skin]:
     fps["9.10"] = FeaturePoint("9.10", "teeth_upper", mu["bottom"])
     fps["9.11"] = FeaturePoint("9.11", "teeth_lower", ml["top"])
     fps["9.9"] = FeaturePoint("9.9", "teeth_lower", ml["bottom"])
-    # tongue: its tip just behind the lower incisors' cutting edge (6.1 touches 9.11),
-    # about 0.3 mm clear of their back, and narrow enough to stay inside the arch
-    tip = Vl[ml["top"]] + np.array([0.0, -0.9, -2.2])
+    # tongue: the neutral face's tip touches the boundary between the upper and lower teeth
+    # (ISO/IEC 14496-2 C.1.1): on the midline at the height of the bite (midway between the
+    # cutting edges, y_edge) and TONGUE_CLEARANCE behind the back of the lower incisal edge
+    # (vertex 5 of the arch's section), which is as close to 9.11 as the tooth's thickness
+    # lets it be; narrow enough to stay inside the arch
+    tip = np.array([0.0, y_edge, Vl[ml["top"] + 5][2] - TONGUE_CLEARANCE])
     half_length = 30.0
     Vt, Ft, mt = acc.tongue(tip, 13.0 * v.proportions.width, 6.0, half_length, *me.tongue)
     parts.append(Part("tongue", Vt, acc.oriented_outward(Vt, Ft), role="tongue",
@@ -245,4 +251,4 @@ def make_head(name: str) -> tuple[FaceModel, Skin]:
     return model, skin
 
 
-__all__ = ["HEAD_CENTRE", "Skin", "make_head", "make_model", "make_skin"]
+__all__ = ["HEAD_CENTRE", "TONGUE_CLEARANCE", "Skin", "make_head", "make_model", "make_skin"]

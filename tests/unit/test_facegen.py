@@ -541,10 +541,21 @@ def test_accessory_placement(name):
     assert 0 < p["9.10"][1] - p["9.11"][1] < 0.5
     # the closed teeth are at the height of the lip line
     assert p["9.3"][1] > p["9.10"][1] > p["2.3"][1] - 3
-    # tongue tip touches the lower teeth's edge from behind, inside the mouth
-    assert np.linalg.norm(p["6.1"] - p["9.11"]) < 3.0
-    assert p["6.1"][2] < p["9.11"][2]
-    assert p["6.1"][1] < p["9.11"][1]
+    # the neutral tongue tip touches the boundary between the teeth (ISO/IEC 14496-2 C.1.1):
+    # on the midline at the height of the bite, TONGUE_CLEARANCE behind the back of the lower
+    # incisal edge (the top-back vertex of the arch's midline section, oracle by hand: the
+    # section's sixth vertex), inside the mouth
+    from facewb_datasets.facegen.build import TONGUE_CLEARANCE
+
+    from workbench.prepare.neutral import TOLERANCE
+
+    lower = m.part("teeth_lower").vertices
+    back_of_edge = lower[m.feature_point("9.11").vertex + 5]
+    assert np.isclose(back_of_edge[1], p["9.11"][1]) and back_of_edge[2] < p["9.11"][2] - 1
+    assert p["6.1"][0] == 0.0
+    assert np.isclose(p["6.1"][1], 0.5 * (p["9.10"][1] + p["9.11"][1]))
+    assert np.isclose(p["6.1"][2], back_of_edge[2] - TONGUE_CLEARANCE)
+    assert np.linalg.norm(p["6.1"] - p["9.11"]) <= TOLERANCE * m.size
     assert np.isclose(p["6.3"][2], p["6.2"][2]) and np.isclose(p["6.4"][2], p["6.2"][2])
     # the tongue keeps clear of the teeth (both ways: vertices to the other's triangles)
     import igl

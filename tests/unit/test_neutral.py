@@ -77,6 +77,22 @@ def test_info_json_reports_neutral_texture_and_follows(third_party):
 
 
 @pytest.mark.parametrize("name", ["generic-a", "generic-b"])
-def test_our_faces_lids_and_gaze_are_neutral(name):
-    r = _by_rule(resolve_model(name))
-    assert r["gaze along +z"][0] == r["lids tangent to the iris"][0] == "holds"
+def test_our_faces_are_neutral_by_every_rule(name):
+    # the generator places the tongue tip at the teeth's boundary (issue 14.7): every rule
+    # holds, and the tip's detail is what the generator built (bite height: 0.15 mm above
+    # 9.11, i.e. half the 0.3 mm between the cutting edges; 1.3 mm incisor edge + 0.1 mm)
+    m = resolve_model(name)
+    r = _by_rule(m)
+    assert all(status == "holds" for status, _ in r.values()), r
+    d = m.position("6.1") - m.position("9.11")
+    assert d[1] == pytest.approx(0.15) and d[2] == pytest.approx(-1.4)
+    assert r["tongue tip between the teeth"][1] == \
+        "6.1 is 1.4 mm behind and 0.15 above the lower incisal edge 9.11"
+
+
+def test_tongue_detail_says_in_front_and_above():
+    m = resolve_model("generic-a")
+    ahead = _moved(m, "6.1", m.position("9.11") + [0.0, 0.5, 2.0] - m.position("6.1"))
+    status, detail = _by_rule(ahead)["tongue tip between the teeth"]
+    assert status == "off" and detail == ("6.1 is 2 mm in front of and 0.5 above the lower "
+                                          "incisal edge 9.11")

@@ -8,7 +8,11 @@ the per-point extents and the feature-point row error. Together with the kinemat
 here so that each case is built from scratch.
 
 Regenerating the fixture would defeat it; it was written once by ``write_reference``
-below (``python tests/unit/test_rig_reference.py``) before any change to the rig.
+below (``python tests/unit/test_rig_reference.py``) before any change to the rig. It was
+rewritten once since, when the generated faces' tongue moved (issue 14.7), by the same
+script run on an export of commit c17b405 (whose rig equalled 045ea5d's to 1e-12) with the
+new datasets, with the cache off: only the tongue part of the datasets changed, and the new
+fixture differs from the old by at most 1.5e-13 (last bits).
 """
 
 from __future__ import annotations

@@ -138,9 +138,11 @@ def _tongue(model: FaceModel) -> NeutralCheck:
     d = tip - edge
     behind, below = -float(d[2]), -float(d[1])
     ok = float(np.linalg.norm(d)) <= TOLERANCE * model.size
+    u = _units(model)
+    fore = f"{behind:.3g} {u} behind" if behind >= 0 else f"{-behind:.3g} {u} in front of"
+    vert = f"{below:.3g} below" if below >= 0 else f"{-below:.3g} above"
     return NeutralCheck(rule, "holds" if ok else "off",
-                        f"6.1 is {behind:.3g} {_units(model)} behind and {below:.3g} below "
-                        "the lower incisal edge 9.11")
+                        f"6.1 is {fore} and {vert} the lower incisal edge 9.11")
 
 
 def neutral_report(model: FaceModel) -> list[NeutralCheck]:
