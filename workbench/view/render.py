@@ -140,27 +140,69 @@ def add_model(
             part.role == "skin" and skin_scalars is not None) else None)
         mesh = (textured_polydata(part, posed) if image is not None
                 else part_to_polydata(part, posed))
+        if part.role == "skin" and skin_scalars is not None:
+            mesh.point_data["scalars"] = np.asarray(skin_scalars)
+        shaded = smooth_normals(mesh)
         kw = dict(smooth_shading=True, specular=0.15, specular_power=12.0, opacity=opacity)
         if part.role == "skin" and faces_outward(part):
             # Through the open mouth, eyes or neck one sees the skin's inside: draw it as a
-            # dark cavity, not as lit skin. A second actor over the same mesh shows only the
-            # back faces (VTK ignores a backface property's colour when the mesh has RGB
+            # dark cavity, not as lit skin. A second actor over the same normals shows only
+            # the back faces (VTK ignores a backface property's colour when the mesh has RGB
             # scalars), so both follow when the mesh's points are updated in place.
             kw["culling"] = "back"
-            pl.add_mesh(mesh, color=CAVITY_COLOR, culling="front", smooth_shading=True,
+            pl.add_mesh(shaded, color=CAVITY_COLOR, culling="front", smooth_shading=True,
                         ambient=0.25, diffuse=0.6, specular=0.0, opacity=opacity,
                         pickable=False)
         if part.role == "skin" and skin_scalars is not None:
-            mesh.point_data["scalars"] = np.asarray(skin_scalars)
-            pl.add_mesh(mesh, scalars="scalars", **kw, **scalar_kw)
+            pl.add_mesh(shaded, scalars="scalars", **kw, **scalar_kw)
         elif image is not None:
-            pl.add_mesh(mesh, texture=image, color="white", **kw)
+            pl.add_mesh(shaded, texture=image, color="white", **kw)
         elif "rgb" in mesh.point_data:
-            pl.add_mesh(mesh, scalars="rgb", rgb=True, **kw)
+            pl.add_mesh(shaded, scalars="rgb", rgb=True, **kw)
         else:
-            pl.add_mesh(mesh, color=part_color(part), **kw)
+            pl.add_mesh(shaded, color=part_color(part), **kw)
         meshes[part.name] = mesh
     return meshes
+
+
+def smooth_normals(mesh: pv.PolyData):
+    """A native point-normals filter on ``mesh``: what smooth shading draws from.
+
+    PyVista's smooth shading recomputes the normals in a Python algorithm each time
+    the points change (half of an animation frame's time); this VTK filter does the
+    same computation as :meth:`pyvista.PolyData.compute_normals` (no cell normals,
+    no splitting, consistent winding, non-manifold traversal) in C++, and PyVista's
+    stage then passes its normals through. Give the filter to ``add_mesh`` in place
+    of the mesh: it re-executes when the mesh's points are set, and one filter can
+    feed several actors (the skin and its cavity).
+
+    Making the winding consistent depends on the triangles only, never on the
+    positions, so it is done once here: ``mesh``'s triangles are replaced by the
+    consistently wound ones (the same triangles when they already were, as on
+    the generated faces), and the per-frame filter skips that traversal, which
+    was three quarters of its time.
+    """
+    once = _normals_filter(consistency=True)
+    once.SetInputData(mesh)
+    once.Update()
+    mesh.SetPolys(once.GetOutput().GetPolys())
+    alg = _normals_filter(consistency=False)
+    alg.SetInputData(mesh)
+    return alg
+
+
+def _normals_filter(consistency: bool):
+    from vtkmodules.vtkFiltersCore import vtkPolyDataNormals
+
+    alg = vtkPolyDataNormals()
+    alg.ComputeCellNormalsOff()
+    alg.ComputePointNormalsOn()
+    alg.SplittingOff()
+    alg.SetConsistency(consistency)
+    alg.NonManifoldTraversalOn()
+    alg.AutoOrientNormalsOff()
+    alg.FlipNormalsOff()
+    return alg
 
 
 @functools.lru_cache(maxsize=32)
