@@ -144,25 +144,43 @@ def add_model(
             mesh.point_data["scalars"] = np.asarray(skin_scalars)
         shaded = smooth_normals(mesh)
         kw = dict(smooth_shading=True, specular=0.15, specular_power=12.0, opacity=opacity)
-        if part.role == "skin" and faces_outward(part):
-            # Through the open mouth, eyes or neck one sees the skin's inside: draw it as a
-            # dark cavity, not as lit skin. A second actor over the same normals shows only
-            # the back faces (VTK ignores a backface property's colour when the mesh has RGB
-            # scalars), so both follow when the mesh's points are updated in place.
-            kw["culling"] = "back"
-            pl.add_mesh(shaded, color=CAVITY_COLOR, culling="front", smooth_shading=True,
-                        ambient=0.25, diffuse=0.6, specular=0.0, opacity=opacity,
-                        pickable=False)
         if part.role == "skin" and skin_scalars is not None:
-            pl.add_mesh(shaded, scalars="scalars", **kw, **scalar_kw)
+            actor = pl.add_mesh(shaded, scalars="scalars", **kw, **scalar_kw)
         elif image is not None:
-            pl.add_mesh(shaded, texture=image, color="white", **kw)
+            actor = pl.add_mesh(shaded, texture=image, color="white", **kw)
         elif "rgb" in mesh.point_data:
-            pl.add_mesh(shaded, scalars="rgb", rgb=True, **kw)
+            actor = pl.add_mesh(shaded, scalars="rgb", rgb=True, **kw)
         else:
-            pl.add_mesh(shaded, color=part_color(part), **kw)
+            actor = pl.add_mesh(shaded, color=part_color(part), **kw)
+        if part.role == "skin" and faces_outward(part):
+            draw_inside_as_cavity(actor)
         meshes[part.name] = mesh
     return meshes
+
+
+def draw_inside_as_cavity(actor) -> None:
+    """Draw the back faces of ``actor`` (the skin's inside) as the dark mouth cavity.
+
+    Through the open mouth, eyes or neck one sees the skin's inside, which should read
+    as a cavity, not as lit skin. VTK ignores a backface property's colour when the
+    mesh has RGB scalars or a texture, so the fragment shader colours the back faces
+    itself (ambient 0.25, diffuse 0.6 of :data:`CAVITY_COLOR`, no specular, no
+    texture): one actor and one vertex buffer instead of a second, front-culled
+    actor over the same mesh, which cost a sixth of an animation frame.
+    """
+    ambient = ", ".join(f"{0.25 * c:.6f}" for c in CAVITY_COLOR)
+    diffuse = ", ".join(f"{0.6 * c:.6f}" for c in CAVITY_COLOR)
+    shaders = actor.GetShaderProperty()
+    # "before" replacements keep VTK's own tag inside, so its code lands within the block.
+    shaders.AddFragmentShaderReplacement(
+        "//VTK::Light::Impl", True,
+        "if (!gl_FrontFacing) {\n"
+        f"  ambientColor = vec3({ambient});\n"
+        f"  diffuseColor = vec3({diffuse});\n"
+        "  specularColor = vec3(0.0);\n"
+        "}\n//VTK::Light::Impl\n", False)
+    shaders.AddFragmentShaderReplacement(
+        "//VTK::TCoord::Impl", True, "if (gl_FrontFacing) {\n//VTK::TCoord::Impl\n}\n", False)
 
 
 def smooth_normals(mesh: pv.PolyData):
