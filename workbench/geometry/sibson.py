@@ -138,10 +138,11 @@ class _Tables:
     pts: np.ndarray  # (M, 3)
     verts: np.ndarray  # (T, 4) int64
     neigh: np.ndarray  # (T, 4) int64, -1 on the hull
+    geo: np.ndarray  # (T,) int64 row of each tetrahedron in the geometric arrays below
     cc: np.ndarray  # (T, 3) circumcentres
     r2: np.ndarray  # (T,) squared circumradii, times (1 - TIE_TOLERANCE)
     flat: np.ndarray  # (T,) bool
-    fsgn: np.ndarray  # (T, 4) expected sign of orient(x, face j), 0 = unknown
+    fsgn: np.ndarray  # (T, 4) expected sign of orient(x, face j), 0 = unknown (per copy)
     tau: np.ndarray  # (T, 4) circumcentric dual volume of each vertex
     fc: np.ndarray  # (T, 4, 3) circumcentre of the face opposite vertex j
     fn: np.ndarray  # (T, 4, 3) unit normal (P1 - P0) x (P2 - P0) of that face
@@ -234,13 +235,14 @@ def _tables_of(pts: np.ndarray, verts: np.ndarray, neigh: np.ndarray, inside: np
         for m, k in enumerate(others):
             tau[:, k] += fa[:, j, m] * h / 3.0
     rows = np.flatnonzero(flat)
-    fsgn[rows] = _flat_sides(pts, verts, neigh, flat, fn, inside, rows)
+    fsgn[rows] = _flat_sides(pts, verts, neigh, flat, fn[rows], inside, rows)
     return _Tables(
         centre=centre,
         scale=scale,
         pts=pts,
         verts=verts,
         neigh=neigh,
+        geo=np.arange(nt, dtype=np.int64),
         cc=cc,
         r2=r2,
         flat=flat,
@@ -253,7 +255,7 @@ def _tables_of(pts: np.ndarray, verts: np.ndarray, neigh: np.ndarray, inside: np
 
 
 def _flat_sides(pts: np.ndarray, verts: np.ndarray, neigh: np.ndarray, flat: np.ndarray,
-                fn: np.ndarray, inside: np.ndarray, rows: np.ndarray) -> np.ndarray:
+                fn_rows: np.ndarray, inside: np.ndarray, rows: np.ndarray) -> np.ndarray:
     """``fsgn`` of the flat tetrahedra ``rows``: the side of each face a query replacing
     its vertex lies on, read from the neighbour (x is on the far side of the neighbour's
     apex) or, on the hull, from a point inside the hull; 0 (unknown) between two flat ones.
@@ -268,7 +270,7 @@ def _flat_sides(pts: np.ndarray, verts: np.ndarray, neigh: np.ndarray, flat: np.
         has = u >= 0
         back = np.argmax(neigh[u[has]] == rows[has][:, None], axis=1)
         apex[has] = pts[verts[u[has], back]]
-        f = fn[rows, j]
+        f = fn_rows[:, j]
         side = np.where(has, -np.sign(_dot(f, apex - P0)), np.sign(_dot(f, ins - P0)))
         side[has & flat[np.maximum(u, 0)]] = 0.0
         out[:, j] = -side
@@ -321,6 +323,7 @@ def _run_kernel(tab: _Tables, X: np.ndarray, start: np.ndarray, cap: int, keep_z
     pos = np.zeros(n, np.int64)
     cnt = np.zeros(n, np.int64)
     status = np.zeros(n, np.int64)
+    reach = np.zeros(n, np.float64)
     steps = 2 * len(tab.verts) + 16 if _WALK_STEPS is None else _WALK_STEPS
     numba.set_num_threads(kernel_threads())
     _k.sibson_rows(
@@ -330,6 +333,7 @@ def _run_kernel(tab: _Tables, X: np.ndarray, start: np.ndarray, cap: int, keep_z
         tab.pts,
         tab.verts,
         tab.neigh,
+        tab.geo,
         tab.cc,
         tab.r2,
         tab.flat,
@@ -350,8 +354,9 @@ def _run_kernel(tab: _Tables, X: np.ndarray, start: np.ndarray, cap: int, keep_z
         pos,
         cnt,
         status,
+        reach,
     )
-    return buf_idx, buf_val, pos, cnt, status
+    return buf_idx, buf_val, pos, cnt, status, reach
 
 
 def _raise_for(status: np.ndarray, codes: tuple[int, ...], queries: np.ndarray, what: str) -> None:
@@ -367,24 +372,27 @@ def _raise_for(status: np.ndarray, codes: tuple[int, ...], queries: np.ndarray, 
 
 def _solve(tab: _Tables, Q: np.ndarray, X: np.ndarray, start: np.ndarray, locate,
            keep_zeros: bool, n_cols: int, column: np.ndarray | None = None,
-           chunk: int = _CHUNK, home: np.ndarray | None = None) -> sp.csr_matrix:
+           chunk: int = _CHUNK, home: np.ndarray | None = None
+           ) -> tuple[sp.csr_matrix, np.ndarray]:
     """Run the kernel on normalised queries ``X`` and assemble the CSR rows.
 
     ``Q`` (model units) names failing queries; ``locate(rows)`` gives Qhull's containing
     tetrahedra for the second pass; ``column`` maps the tables' point index to the output
-    column (stacked triangulations), ``n_cols`` is the number of columns.
+    column (stacked triangulations), ``n_cols`` is the number of columns. Returns the
+    matrix and each query's reach (normalised units, see ``_sibson_kernel.sibson_rows``).
     """
     n = len(X)
-    buf_idx, buf_val, pos, cnt, status = _run_kernel(tab, X, start, _ROOM, keep_zeros, chunk,
-                                                     home)
+    buf_idx, buf_val, pos, cnt, status, reach = _run_kernel(tab, X, start, _ROOM, keep_zeros,
+                                                            chunk, home)
     # Second pass, with room for every site and Qhull's point location, for the rows
     # that did not fit and the (rare) queries the walk gave up on.
     redo = np.flatnonzero((status == _k.OVERFLOW) | (status == _k.LOST))
     if len(redo):
         start2 = np.asarray(locate(redo), dtype=np.int64)
-        b_idx, b_val, p2, c2, s2 = _run_kernel(tab, X[redo], start2, len(tab.pts), keep_zeros,
-                                               home=None if home is None else home[redo])
-        status[redo], cnt[redo] = s2, c2
+        b_idx, b_val, p2, c2, s2, r2 = _run_kernel(tab, X[redo], start2, len(tab.pts),
+                                                   keep_zeros,
+                                                   home=None if home is None else home[redo])
+        status[redo], cnt[redo], reach[redo] = s2, c2, r2
     n_out = int((status == _k.OUTSIDE).sum())
     n_on = int((status == _k.ON_HULL).sum())
     _raise_for(
@@ -413,7 +421,7 @@ def _solve(tab: _Tables, Q: np.ndarray, X: np.ndarray, start: np.ndarray, locate
         indices = column[indices].astype(np.int32)
     mat = sp.csr_matrix((data, indices, indptr), shape=(n, n_cols), copy=False)
     mat.has_sorted_indices = True
-    return mat
+    return mat, reach
 
 
 def _rows(sites, queries, tri, keep_zeros: bool) -> sp.csr_matrix:
@@ -424,7 +432,7 @@ def _rows(sites, queries, tri, keep_zeros: bool) -> sp.csr_matrix:
         return sp.csr_matrix((0, m))
     X = np.ascontiguousarray((Q - tab.centre) * tab.scale)
     start = np.full(n, _k.WALK, np.int64)
-    return _solve(tab, Q, X, start, lambda r: tri.find_simplex(Q[r]), keep_zeros, m)
+    return _solve(tab, Q, X, start, lambda r: tri.find_simplex(Q[r]), keep_zeros, m)[0]
 
 
 def sibson_coordinates_without(
@@ -435,8 +443,15 @@ def sibson_coordinates_without(
     The same as ``sibson_coordinates(sites[keep_q], queries[q])`` row by row, with
     ``keep_q`` the sites not in ``left_out[subset[q]]`` and the columns numbered as in
     ``sites``, but in one compiled pass: each distinct subset is triangulated once, the
-    triangulations are stacked into one set of tables (each in its own normalised frame,
-    as a separate call would have it) and every query walks in its own.
+    triangulations are stacked into one set of tables and every query walks in its own.
+    When the subsets share their bounding box (an enclosing cage they all keep), one Qhull
+    triangulation of the sites they all keep is the base and each subset is that plus its
+    other sites inserted (Bowyer-Watson, with co-spherical ties kept outside as in the
+    kernel), checked to be Delaunay face by face; a subset the insertion refuses gets
+    Qhull's own. Any Delaunay tetrahedralisation gives the same coordinates (ties only
+    change how a co-spherical group is cut, not the Voronoi diagram), so the rows equal
+    separate calls to rounding. Otherwise each subset is Qhull's, in its own normalised
+    frame, as a separate call would have it.
 
     Parameters
     ----------
@@ -469,89 +484,229 @@ def sibson_coordinates_without(
         raise WorkbenchError(f"subset: expected ({n},) indices into the {len(left_out)} subsets")
     if n == 0:
         return sp.csr_matrix((0, m))
+    gone = np.zeros((len(left_out), m), bool)
+    for g, out in enumerate(left_out):
+        gone[g, np.asarray(out, dtype=np.int64)] = True
+    return _stacked(p, Q, ~gone, subset, False)[0]
+
+
+def _stacked(p: np.ndarray, Q: np.ndarray, keep: np.ndarray, subset: np.ndarray,
+             keep_zeros: bool) -> tuple[sp.csr_matrix, np.ndarray]:
+    """Rows of queries ``Q`` each in the diagram of the sites ``keep[subset[q]]``.
+
+    Every subset used is triangulated once; the triangulations are stacked into one set of
+    tables and solved in one compiled pass, each query walking in its own. When every
+    subset has the same bounding box (an enclosing cage they all keep), they share one
+    normalised frame and are built from one Qhull triangulation of the sites they all keep
+    by inserting the others (``_sibson_kernel.insert_all``, checked to be Delaunay; Qhull
+    for any it refuses). Otherwise each is Qhull's, in its own frame, as a separate
+    :func:`sibson_coordinates` call would have it.
+
+    Parameters
+    ----------
+    p, Q
+        (M, 3) sites and (N, 3) queries, model units (checked).
+    keep
+        (G, M) bool: the sites of each subset.
+    subset
+        (N,) int in ``0..G-1``.
+    keep_zeros
+        Keep the natural neighbours with a zero coordinate (as :func:`natural_neighbours`).
+
+    Returns
+    -------
+    rows : scipy.sparse.csr_matrix
+        (N, M), columns numbered as in ``p``.
+    reach : numpy.ndarray
+        (N,) model units: the largest distance from each query to a vertex of its Voronoi
+        cell (``inf`` where unmeasured, see ``_sibson_kernel.sibson_rows``).
+    """
+    m, n = len(p), len(Q)
     used = np.unique(subset)
-    keeps = {int(g): np.setdiff1d(np.arange(m), np.asarray(left_out[g], dtype=np.int64))
-             for g in used}
-    frames = {g: _frame(p[k]) for g, k in keeps.items()}
+    kept = keep[used]
+    _check_distinct(p[kept.any(axis=0)])
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    # An enclosing cage that stays in every subset keeps one frame for all of them.
+    big = np.where(kept[:, :, None], p[None], np.inf).min(axis=1)
+    small = np.where(kept[:, :, None], p[None], -np.inf).max(axis=1)
+    shared = bool((big == lo).all() and (small == hi).all())
+    if not shared:
+        return _stacked_apart(p, Q, keep, subset, keep_zeros)
     centre, scale = _frame(p)
-    # An enclosing cage that stays in every subset keeps one frame for all of them: then a
-    # tetrahedron common to several triangulations has the same tables in each, and they
-    # are computed once.
-    shared = all(np.array_equal(c, centre) and s == scale for c, s in frames.values())
-    verts, neigh, inside, column, frame = [], [], [], [], {}
+    pts = np.ascontiguousarray((p - centre) * scale)
+    base = _base_triangulation(pts, kept)
+    G = len(used)
+    if base is not None:
+        v0, n0, common = base
+        extra = kept & ~common
+        add_ptr = np.zeros(G + 1, np.int64)
+        np.cumsum(extra.sum(axis=1), out=add_ptr[1:])
+        add = np.ascontiguousarray(np.nonzero(extra)[1], dtype=np.int64)
+        verts, neigh, start, ok = _k.insert_all(pts, v0, n0, add_ptr, add, FLAT_TOLERANCE,
+                                                TIE_TOLERANCE)
+        inside = pts[common].mean(axis=0)
+    else:
+        verts, neigh = np.zeros((0, 4), np.int64), np.zeros((0, 4), np.int64)
+        start, ok = np.zeros(G + 1, np.int64), np.zeros(G, bool)
+        inside = pts.mean(axis=0)
+    lo_t, hi_t, tris = start[:-1].copy(), start[1:].copy(), {}
+    more_v, more_n, n_tet = [verts], [neigh], len(verts)
+    for g in np.flatnonzero(~ok):  # refused by the insertion: Qhull's
+        sel = np.flatnonzero(kept[g])
+        tri = _qhull(p[sel])
+        perm = np.argsort(sel[tri.simplices], axis=1)  # ascending, as insert_all's
+        more_v.append(np.take_along_axis(sel[tri.simplices], perm, axis=1).astype(np.int64))
+        more_n.append(np.take_along_axis(
+            np.where(tri.neighbors >= 0, tri.neighbors + n_tet, -1), perm, axis=1
+        ).astype(np.int64))
+        tris[int(g)] = tri
+        lo_t[g], hi_t[g] = n_tet, n_tet + len(tri.simplices)
+        n_tet = int(hi_t[g])
+    if len(more_v) > 1:
+        verts, neigh = np.concatenate(more_v), np.concatenate(more_n)
+    tab = _shared_tables(pts, verts, neigh, inside, ascending=True)
+    g_of = np.searchsorted(used, subset)  # position of each query's subset in ``used``
+    order = np.argsort(g_of, kind="stable")
+    home = lo_t[g_of[order]]  # the walk starts in the query's own triangulation
+
+    def locate(rows: np.ndarray) -> np.ndarray:
+        q = order[rows]
+        out = np.empty(len(rows), np.int64)
+        for i, (qi, g) in enumerate(zip(q, g_of[q], strict=True)):
+            if int(g) in tris:
+                s_ = int(tris[int(g)].find_simplex(Q[qi]))
+                out[i] = s_ + lo_t[g] if s_ >= 0 else s_
+            else:
+                out[i] = _containing(tab, int(lo_t[g]), int(hi_t[g]), X[rows[i]])
+        return out
+
+    X = np.ascontiguousarray((Q[order] - centre) * scale)
+    # Few large work items: the per-item work arrays span all stacked tetrahedra.
+    chunk = max(_CHUNK, -(-n // (4 * kernel_threads())))
+    mat, reach = _solve(tab, Q[order], X, np.full(n, _k.WALK, np.int64), locate, keep_zeros,
+                        m, None, chunk, home)
+    back = np.argsort(order)
+    return mat[back], reach[back] / scale
+
+
+def _stacked_apart(p: np.ndarray, Q: np.ndarray, keep: np.ndarray, subset: np.ndarray,
+                   keep_zeros: bool) -> tuple[sp.csr_matrix, np.ndarray]:
+    """:func:`_stacked` for subsets with different bounding boxes: Qhull's triangulation
+    of each in its own normalised frame."""
+    m, n = len(p), len(Q)
+    used = np.unique(subset)
+    verts, neigh, inside, column, pts, frame = [], [], [], [], [], {}
     n_pts = n_tet = 0
     X = np.empty_like(Q)
     home = np.empty(n, np.int64)
+    unit = np.empty(n)  # model units per normalised unit, per query
     order = np.argsort(subset, kind="stable")
     bounds = np.searchsorted(subset[order], used, side="left")
-    pts = [] if not shared else np.ascontiguousarray((p - centre) * scale)
     for g, lo, hi in zip(used, bounds, [*bounds[1:], n], strict=True):
-        keep = keeps[int(g)]
-        tri = triangulate(p[keep]) if g == used[0] else _qhull(p[keep])  # subsets: no new ties
-        c, sc = frames[int(g)]
+        kept = np.flatnonzero(keep[g])
+        tri = _qhull(p[kept])
+        c, sc = _frame(p[kept])
         q = order[lo:hi]
         X[q] = (Q[q] - c) * sc
-        home[q] = n_tet  # the walk starts in the query's own triangulation
+        unit[q] = 1.0 / sc
+        home[q] = n_tet
         frame[g] = (n_tet, tri)
-        simp = tri.simplices.astype(np.int64)
-        if shared:
-            verts.append(keep[simp])
-            inside.append(np.broadcast_to(pts[keep].mean(axis=0), (len(simp), 3)))
-        else:
-            local = np.ascontiguousarray((p[keep] - c) * sc)
-            pts.append(local)
-            verts.append(simp + n_pts)
-            inside.append(np.broadcast_to(local.mean(axis=0), (len(simp), 3)))
-            column.append(keep)
+        local = np.ascontiguousarray((p[kept] - c) * sc)
+        pts.append(local)
+        verts.append(tri.simplices.astype(np.int64) + n_pts)
+        inside.append(np.broadcast_to(local.mean(axis=0), (len(tri.simplices), 3)))
+        column.append(kept)
         neigh.append(np.where(tri.neighbors >= 0, tri.neighbors + n_tet, -1).astype(np.int64))
-        n_pts += len(keep)
-        n_tet += len(simp)
+        n_pts += len(kept)
+        n_tet += len(tri.simplices)
     verts, neigh, inside = (np.ascontiguousarray(np.concatenate(x)) for x in (verts, neigh, inside))
-    if shared:
-        tab = _shared_tables(pts, verts, neigh, inside)
-    else:
-        tab = _tables_of(np.ascontiguousarray(np.concatenate(pts)), verts, neigh, inside,
-                         np.zeros(3), 1.0)
+    tab = _tables_of(np.ascontiguousarray(np.concatenate(pts)), verts, neigh, inside,
+                     np.zeros(3), 1.0)
 
     def locate(rows: np.ndarray) -> np.ndarray:
         out = np.empty(len(rows), np.int64)
         for g in np.unique(subset[rows]):
             sel = subset[rows] == g
             off, tri = frame[int(g)]
-            s = tri.find_simplex(Q[rows[sel]])
-            out[sel] = np.where(s >= 0, s + off, s)
+            s_ = tri.find_simplex(Q[rows[sel]])
+            out[sel] = np.where(s_ >= 0, s_ + off, s_)
         return out
 
-    # Few large work items: the per-item work arrays span all stacked tetrahedra.
     chunk = max(_CHUNK, -(-n // (4 * kernel_threads())))
-    start = np.full(n, _k.WALK, np.int64)
-    return _solve(tab, Q[order], np.ascontiguousarray(X[order]), start, lambda r: locate(order[r]),
-                  False, m, np.concatenate(column) if column else None, chunk,
-                  home[order])[np.argsort(order)]
+    mat, reach = _solve(tab, Q[order], np.ascontiguousarray(X[order]),
+                        np.full(n, _k.WALK, np.int64), lambda r: locate(order[r]), keep_zeros,
+                        m, np.concatenate(column), chunk, home[order])
+    back = np.argsort(order)
+    return mat[back], reach[back] * unit[back]
+
+
+def _check_distinct(p: np.ndarray) -> None:
+    """Refuse two sites closer than ``DUPLICATE_TOLERANCE`` times the bounding-box diagonal."""
+    diag = float(np.linalg.norm(p.max(axis=0) - p.min(axis=0)))
+    pairs = cKDTree(p).query_pairs(DUPLICATE_TOLERANCE * diag, output_type="ndarray")
+    if len(pairs):
+        i, j = sorted(int(v) for v in pairs[0])
+        raise WorkbenchError(
+            f"sites: sites {i} and {j} coincide (distance "
+            f"{np.linalg.norm(p[i] - p[j]):.3g}); {len(pairs)} such pairs"
+        )
+
+
+def _base_triangulation(pts: np.ndarray, keep: np.ndarray) -> tuple[np.ndarray, np.ndarray,
+                                                                   np.ndarray] | None:
+    """Qhull's triangulation of the sites every subset keeps (normalised ``pts``), with
+    global vertex numbers, and the mask of those sites; None when they span no volume or
+    the triangulation is not Delaunay to the tolerances of :func:`_insert`."""
+    common = keep.all(axis=0)
+    idx = np.flatnonzero(common)
+    if len(idx) < 4:
+        return None
+    try:
+        tri = _qhull(pts[idx])
+    except WorkbenchError:
+        return None
+    verts = np.ascontiguousarray(idx[tri.simplices], dtype=np.int64)
+    neigh = np.ascontiguousarray(tri.neighbors, dtype=np.int64)
+    if not _k.is_delaunay(pts, verts, neigh, FLAT_TOLERANCE, TIE_TOLERANCE):
+        return None
+    return verts, neigh, common
+
+
+def _containing(tab: _Tables, lo: int, hi: int, x: np.ndarray) -> int:
+    """A non-flat tetrahedron among ``lo:hi`` of the tables that contains the normalised
+    point ``x`` (closed), -1 when none does (brute force, for the rare lost walks)."""
+    V = tab.pts[tab.verts[lo:hi]]
+    inside = ~tab.flat[tab.geo[lo:hi]]
+    for j, others in enumerate(_k._FACE):
+        a, b, c = (V[:, o] for o in others)
+        n_ = _cross(b - a, c - a)
+        inside &= _dot(n_, x - a) * _dot(n_, V[:, j] - a) >= 0.0
+    hit = np.flatnonzero(inside)
+    return int(hit[0]) + lo if len(hit) else -1
 
 
 def _shared_tables(pts: np.ndarray, verts: np.ndarray, neigh: np.ndarray,
-                   inside: np.ndarray) -> _Tables:
+                   inside: np.ndarray, ascending: bool = False) -> _Tables:
     """Tables of stacked triangulations on the same points: each distinct tetrahedron's
-    geometry once, gathered to its copies; only the flat ones' sides depend on the copy's
-    neighbours."""
-    perm = np.argsort(verts, axis=1)  # one vertex order per tetrahedron, whichever copy
-    verts = np.ascontiguousarray(np.take_along_axis(verts, perm, axis=1))
-    neigh = np.ascontiguousarray(np.take_along_axis(neigh, perm, axis=1))
+    geometry once (its copies point to it through ``geo``, with their vertices in the same
+    order); only the flat ones' sides depend on the copy's neighbours. ``ascending``: the
+    rows' vertices are in ascending order already."""
+    if not ascending:  # one vertex order per tetrahedron, whichever copy
+        perm = np.argsort(verts, axis=1)
+        verts = np.ascontiguousarray(np.take_along_axis(verts, perm, axis=1))
+        neigh = np.ascontiguousarray(np.take_along_axis(neigh, perm, axis=1))
     m = len(pts)
     key = ((verts[:, 0] * m + verts[:, 1]) * m + verts[:, 2]) * m + verts[:, 3]
     _, first, uid = np.unique(key, return_index=True, return_inverse=True)
-    uid = uid.ravel()
+    uid = uid.ravel().astype(np.int64)
     u = _tables_of(pts, verts[first], np.full((len(first), 4), -1, np.int64),
                    pts.mean(axis=0), np.zeros(3), 1.0)
-    flat = u.flat[uid]
     fsgn = u.fsgn[uid]
-    rows = np.flatnonzero(flat)
-    fn = u.fn[uid]
-    fsgn[rows] = _flat_sides(pts, verts, neigh, flat, fn, inside, rows)
-    return _Tables(centre=u.centre, scale=u.scale, pts=pts, verts=verts, neigh=neigh,
-                   cc=u.cc[uid], r2=u.r2[uid], flat=flat, fsgn=fsgn, tau=u.tau[uid],
-                   fc=u.fc[uid], fn=fn, fa=u.fa[uid])
+    rows = np.flatnonzero(u.flat[uid])
+    fsgn[rows] = _flat_sides(pts, verts, neigh, u.flat[uid], u.fn[uid[rows]], inside, rows)
+    return _Tables(centre=u.centre, scale=u.scale, pts=pts, verts=verts, neigh=neigh, geo=uid,
+                   cc=u.cc, r2=u.r2, flat=u.flat, fsgn=fsgn, tau=u.tau, fc=u.fc, fn=u.fn,
+                   fa=u.fa)
 
 
 def sibson_coordinates(
