@@ -68,19 +68,23 @@ def goto_workbench(page, url: str) -> None:
 
 
 def wait_for_picture(page) -> np.ndarray:
-    """Wait until the view shows a rendered face (not the white loading canvas)."""
+    """Wait until the view shows a rendered face (not the white loading canvas), at the
+    view's size, settled; returns it."""
     page.wait_for_selector("#view img", state="attached")
 
     seen = []
 
     def drawn_and_settled():
         # the side panels slide in as the page loads and the view resizes under them: wait
-        # until two pictures in a row agree, or a later change is taken for an action's
+        # until the picture has the view's size and two in a row agree, or a later change
+        # is taken for an action's
         img = view_image(page)
         coloured = (img.astype(int).sum(axis=2) < 600).mean()
+        (pw, ph), (vw, vh) = picture_and_view_size(page)
+        fits = abs(pw - vw) <= 1 and abs(ph - vh) <= 1
         settled = bool(seen) and image_difference(img, seen[-1]) == 0.0
         seen.append(img)
-        return img if coloured > 0.05 and settled else None
+        return img if coloured > 0.05 and fits and settled else None
 
     return poll(page, drawn_and_settled, "the first rendered picture")
 
@@ -99,6 +103,35 @@ def wait_for_change(page, before: np.ndarray, min_fraction: float = 0.002) -> np
         return img if image_difference(img, before) >= min_fraction else None
 
     return poll(page, changed, "the picture to change")
+
+
+def picture_and_view_size(page) -> tuple[tuple[int, int], tuple[int, int]]:
+    """The pixel size of the picture the view shows and the view element's size in device
+    pixels: they differ when the picture is stretched into the view."""
+    sizes = page.evaluate("""() => {
+      const img = document.querySelector('#view img');
+      const box = document.querySelector('#view').getBoundingClientRect();
+      const dpr = window.devicePixelRatio || 1;
+      return [[img.naturalWidth, img.naturalHeight],
+              [Math.round(box.width * dpr), Math.round(box.height * dpr)]];
+    }""")
+    return tuple(sizes[0]), tuple(sizes[1])
+
+
+def assert_picture_fits_view(page) -> None:
+    """The shown picture has the view's own size (within a pixel of rounding), so the page
+    does not stretch it."""
+    (pw, ph), (vw, vh) = picture_and_view_size(page)
+    assert abs(pw - vw) <= 1 and abs(ph - vh) <= 1, (
+        f"picture {pw}x{ph} shown in a {vw}x{vh} view (stretched)")
+
+
+def content_aspect(img: np.ndarray) -> float:
+    """Width over height of the box round what is drawn (the pixels that are not the white
+    background; the view's 2-pixel edge left out)."""
+    inner = img[2:-2, 2:-2].astype(int)
+    ys, xs = np.nonzero(inner.sum(axis=2) < 720)
+    return (xs.max() - xs.min() + 1) / (ys.max() - ys.min() + 1)
 
 
 def docs_screenshot(page, name: str) -> None:

@@ -14,6 +14,7 @@ from urllib.parse import urljoin
 
 from browsing import (
     PAGE_TIMEOUT_MS,
+    assert_picture_fits_view,
     choose,
     docs_screenshot,
     goto_workbench,
@@ -55,15 +56,21 @@ def test_fap_slider_deforms_the_model(page):
 
 def test_plugin_changes_the_view(page):
     before = show_posed_model(page)
+    assert_picture_fits_view(page)
     choose(page, "plugin-select", "(sibson-weights)")
     after = wait_for_change(page, before, min_fraction=0.05)
     page.locator("#params-sibson-weights").wait_for()
+    # the layer's new render window has the view's size: the page does not stretch it
+    assert_picture_fits_view(page)
     docs_screenshot(page, "plugin")
     # a generated parameter widget drives the plugin
     choose(page, "p_sibson_weights__field", "sum")
-    wait_for_change(page, after)
+    after = wait_for_change(page, after)
+    assert_picture_fits_view(page)
     choose(page, "plugin-select", "posed model")
-    wait_for_change(page, after)
+    back = wait_for_change(page, after)
+    assert_picture_fits_view(page)
+    assert image_difference(back, before) < 0.002  # the same picture as before the plugin
 
 
 def test_fap_timeline_loads_and_steps(page, tmp_path):

@@ -9,7 +9,7 @@ from __future__ import annotations
 import re
 from urllib.parse import urljoin
 
-from browsing import docs_screenshot, view_image, wait_for_change
+from browsing import assert_picture_fits_view, docs_screenshot, view_image, wait_for_change
 
 from workbench.datasets import resolve_model
 from workbench.io.points import parse_points
@@ -40,7 +40,10 @@ def test_edit_moves_a_point_reports_constraints_undoes_and_saves(page, workdir):
     lines = page.locator(".constraint-line").all_inner_texts()
     assert any(t.startswith("3.1.x = (3.7.x + 3.11.x)/2 off by") and t.endswith(" mm")
                for t in lines), lines
-    wait_for_change(page, before)  # the label moved with the point
+    # the label moved with the point: a small box, the only change (the edited model's new
+    # plotter has the view's size, so the rest of the picture is the same)
+    wait_for_change(page, before, min_fraction=0.0005)
+    assert_picture_fits_view(page)
     page.wait_for_function("!document.querySelector('#rig-status')")
     docs_screenshot(page, "fpedit")
     # undo takes the move back

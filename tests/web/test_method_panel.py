@@ -82,12 +82,15 @@ def test_the_workspace_poses_with_the_chosen_method():
 
 def test_choose_a_method_in_the_page(page, tmp_path):
     from browsing import (
+        assert_picture_fits_view,
         choose,
+        content_aspect,
         docs_screenshot,
         image_difference,
         poll,
         view_image,
         wait_for_change,
+        wait_for_picture,
     )
 
     from workbench.animation.fapfile import write_fap
@@ -96,7 +99,8 @@ def test_choose_a_method_in_the_page(page, tmp_path):
                      [frame_from_values(POSE, number=0)])
     before = view_image(page)
     page.locator("#fap-upload").set_input_files(str(path))
-    posed = wait_for_change(page, before)
+    wait_for_change(page, before)
+    posed = wait_for_picture(page)  # the timeline's tracks took room: the view resized
     page.locator("#panel-method-title").click()
     choose(page, "method-select", "paper")
     depth = page.locator("#method-param-depth")
@@ -117,7 +121,11 @@ def test_choose_a_method_in_the_page(page, tmp_path):
         seen.append(img)
         return img if moved and settled else None
 
-    poll(page, paper_pose, "the frame deformed by the paper's rule")
+    paper = poll(page, paper_pose, "the frame deformed by the paper's rule")
+    # the new rig's plotter has the view's size: the head keeps its outline, not stretched
+    assert_picture_fits_view(page)
+    # (the head's width over height: the chin may move a little under the other rule)
+    assert content_aspect(paper) == pytest.approx(content_aspect(posed), rel=0.04)
     docs_screenshot(page, "method")
     # a bad parameter is one line in the page, and the rig stays
     depth.fill("six")

@@ -248,3 +248,21 @@ def test_fap_reader_warnings_reach_the_page_naming_the_upload(tmp_path):
         tl.warnings
     assert not any("facewb-upload-" in m for m in tl.warnings)
     w.close()
+
+
+def test_a_new_plotter_keeps_the_size_the_page_gave_the_window():
+    # the page resizes the render window it shows; a plugin change (a new plotter) must not
+    # go back to the start-up size, which the page would stretch (a squashed head)
+    w = Workspace("generic-a", size=(320, 240))
+    try:
+        w.build_rig()
+        w.draw()
+        w.plotter.window_size = [400, 300]
+        w.set_plugin("influence-regions", {"fp": "5.3"})
+        assert w.draw() is True
+        assert tuple(w.plotter.window_size) == (400, 300)
+        w.set_plugin(None)
+        assert w.draw() is True
+        assert tuple(w.plotter.window_size) == (400, 300)
+    finally:
+        w.close()

@@ -636,14 +636,18 @@ class Workspace:
             self.plotter.render()
             return False
         old = self.plotter
+        # the page sets the size of the window it shows only when its view element resizes
+        # (trame-vtk's client sends a size on change, not for a new render window): a new
+        # plotter made at the start-up size would be stretched into the view until then
+        size = tuple(old.window_size) if old is not None else self.size
         if plugin is None:
-            pl = make_plotter(self.size)
+            pl = make_plotter(size)
             self._meshes = add_model(pl, self.model, vertices=self._pose())
             set_view(pl, self.model, "front")
             self.layer = None
         else:
             layer = run_plugin(load_plugin(plugin), self.session, **self.params)
-            pl = layer_plotter(layer, self.session.models, self.size, "front")
+            pl = layer_plotter(layer, self.session.models, size, "front")
             self._meshes = None
             self.layer = layer
         # no multisampling: most of an offscreen frame's cost on Mesa (docs/web.md)
