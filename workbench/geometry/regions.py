@@ -26,6 +26,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numba
+import numba as nb
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import dijkstra
@@ -65,16 +67,49 @@ def _faces(F: np.ndarray, n: int) -> np.ndarray:
 def _edges(F: np.ndarray) -> np.ndarray:
     """(e, 2) unique undirected edges ``i < j`` (self-edges of degenerate faces dropped),
     in lexicographic order."""
-    e = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
-    e.sort(axis=1)
-    e = e[e[:, 0] != e[:, 1]]
-    if not len(e):
+    if not len(F):
         return np.zeros((0, 2), dtype=np.int64)
-    # One int64 key per edge: a 1-D unique is several times faster than unique(axis=0),
-    # and its order is the same lexicographic one.
-    n = int(e.max()) + 1
-    key = np.unique(e[:, 0] * n + e[:, 1])
-    return np.stack([key // n, key % n], axis=1)
+    return _unique_edges(np.ascontiguousarray(F, dtype=np.int64), int(F.max()) + 1)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _unique_edges(F, n):  # pragma: no cover - compiled
+    """The edges of the triangles ``F`` bucketed by their lower vertex (a counting sort),
+    each bucket sorted and deduplicated: lexicographic order in time linear in the faces."""
+    count = np.zeros(n + 1, np.int64)
+    for f in range(F.shape[0]):
+        for k in range(3):
+            a, b = F[f, k], F[f, (k + 1) % 3]
+            if a != b:
+                count[min(a, b) + 1] += 1
+    for i in range(n):
+        count[i + 1] += count[i]
+    fill = count[:-1].copy()
+    hi = np.empty(count[n], np.int64)
+    for f in range(F.shape[0]):
+        for k in range(3):
+            a, b = F[f, k], F[f, (k + 1) % 3]
+            if a != b:
+                lo = min(a, b)
+                hi[fill[lo]] = max(a, b)
+                fill[lo] += 1
+    out = np.empty((count[n], 2), np.int64)
+    m = 0
+    for a in range(n):
+        s, e = count[a], count[a + 1]
+        for i in range(s + 1, e):  # insertion sort: a handful of edges per vertex
+            x = hi[i]
+            j = i - 1
+            while j >= s and hi[j] > x:
+                hi[j + 1] = hi[j]
+                j -= 1
+            hi[j + 1] = x
+        for i in range(s, e):
+            if i == s or hi[i] != hi[i - 1]:
+                out[m, 0] = a
+                out[m, 1] = hi[i]
+                m += 1
+    return out[:m]
 
 
 def mesh_edges(F: np.ndarray, n: int) -> np.ndarray:
@@ -280,8 +315,8 @@ def edge_distance(
     adjacency
         Precomputed :func:`length_adjacency`.
     workers
-        Threads to share the seeds among (scipy's search releases the GIL); give no
-        more than the free cores.
+        Threads to share the seeds among (compiled, one search per seed); give no more
+        than the free cores.
 
     Returns
     -------
@@ -294,15 +329,85 @@ def edge_distance(
     s = _seeds(seeds, n)
     if s.size == 0:
         return np.zeros((0, n))
-    if workers <= 1 or len(s) < 2 * workers:
-        return np.atleast_2d(dijkstra(A, directed=False, indices=s, limit=float(max_distance)))
-    from concurrent.futures import ThreadPoolExecutor
+    A = sp.csr_matrix(A, dtype=np.float64, copy=True)
+    A.eliminate_zeros()  # as csgraph reads them: no edge
+    if (A.data < 0).any() or not np.isfinite(A.data).all():
+        raise WorkbenchError("edge lengths must be non-negative and finite")
+    B = A.T.tocsr()
+    if (A != B).nnz:  # undirected: an edge either way, the shorter where both are given
+        both = A.minimum(B)
+        A = A.maximum(B) - A.maximum(B).multiply(both > 0) + both
+    A.sort_indices()
+    out = np.full((len(s), n), np.inf)
+    numba.set_num_threads(max(1, min(int(workers), numba.config.NUMBA_NUM_THREADS)))
+    _dijkstra_rows(A.indptr.astype(np.int64), A.indices.astype(np.int64),
+                   A.data.astype(np.float64), s, float(max_distance), out)
+    return out
 
-    with ThreadPoolExecutor(workers) as pool:
-        parts = pool.map(lambda c: np.atleast_2d(
-            dijkstra(A, directed=False, indices=c, limit=float(max_distance))),
-            np.array_split(s, workers))
-        return np.vstack(list(parts))
+
+@nb.njit(cache=True, parallel=True, error_model="numpy")
+def _dijkstra_rows(indptr, indices, weights, seeds, limit, out):  # pragma: no cover - compiled
+    """Dijkstra from each seed (one parallel work item each) into its row of ``out``
+    (prefilled with inf), keeping paths up to ``limit`` as scipy's ``dijkstra(limit=)``
+    does (a tentative distance above it is never stored).
+
+    Every vertex ends with the smallest ``dist[u] + w(u, v)`` over the neighbours settled
+    before it, whatever the order among equal keys, so the values equal scipy's bit for
+    bit. Indexed binary heap (decrease-key), ``pos[v]`` its slot, -2 once settled.
+    """
+    n = indptr.shape[0] - 1
+    for si in nb.prange(seeds.shape[0]):
+        dist = out[si]
+        heap = np.empty(n, np.int64)
+        pos = np.full(n, -1, np.int64)
+        size = 1
+        heap[0] = seeds[si]
+        pos[seeds[si]] = 0
+        dist[seeds[si]] = 0.0
+        while size > 0:
+            u = heap[0]
+            pos[u] = -2
+            size -= 1
+            if size > 0:  # last leaf to the root, sifted down
+                x = heap[size]
+                i = 0
+                while True:
+                    c = 2 * i + 1
+                    if c >= size:
+                        break
+                    if c + 1 < size and dist[heap[c + 1]] < dist[heap[c]]:
+                        c += 1
+                    if dist[heap[c]] < dist[x]:
+                        heap[i] = heap[c]
+                        pos[heap[i]] = i
+                        i = c
+                    else:
+                        break
+                heap[i] = x
+                pos[x] = i
+            du = dist[u]
+            for k in range(indptr[u], indptr[u + 1]):
+                v = indices[k]
+                if pos[v] == -2:
+                    continue
+                nd = du + weights[k]
+                if nd > limit or nd >= dist[v]:
+                    continue
+                dist[v] = nd
+                i = pos[v]
+                if i < 0:
+                    i = size
+                    size += 1
+                while i > 0:  # sift up
+                    p = (i - 1) // 2
+                    if dist[heap[p]] > nd:
+                        heap[i] = heap[p]
+                        pos[heap[i]] = i
+                        i = p
+                    else:
+                        break
+                heap[i] = v
+                pos[v] = i
 
 
 def edge_depth_region(
