@@ -88,3 +88,44 @@ def test_model_without_points_shows_and_faps_say_why(page, upload_dir):
     error.wait_for()  # the rig could not be built: said once it is known
     assert "no rig" in error.inner_text()
     wait_for_picture(page)  # it is drawn
+
+
+def _import(page, mesh_files, points=None) -> None:
+    page.locator("#mesh-upload").set_input_files([str(p) for p in mesh_files])
+    page.locator("#points-upload").set_input_files(str(points) if points else [])
+    page.locator("#import-btn").click()
+
+
+def _no_error(page) -> None:
+    """No message over the view (the page has taken every message it was sent)."""
+    page.wait_for_function("!document.querySelector('#rig-status')")  # said by now
+    errors = page.locator("#error-message")
+    assert errors.count() == 0, errors.inner_text()
+
+
+def test_song_then_mediapipe_imports_without_the_songs_points(page):
+    """Issue 18 item 7 as reported: song.WRL + song.fdp, then the MediaPipe OBJ alone, which
+    must not be read with song.fdp (``song.fdp:24: feature point 2.2 affects part ...``);
+    and again after a page reload (the page's fields come back empty, not with song.fdp)."""
+    from sharedpaths import shared_path
+
+    song = shared_path("data", "third_party", "crystal_ttvs")
+    mediapipe = shared_path("data", "third_party", "mediapipe", "canonical_face_model.obj")
+    for reload in (False, True):
+        _import(page, [song / "song.WRL", *sorted(song.glob("*.tga"))], song / "song.fdp")
+        page.locator(".v-select:has(#model-select)", has_text="song.WRL").wait_for()
+        _no_error(page)
+        if reload:
+            page.reload()
+            wait_for_picture(page)
+            assert "song.fdp" not in page.locator(".v-file-input:has(#points-upload)").inner_text()
+        before = view_image(page)
+        _import(page, [mediapipe])
+        page.locator(".v-select:has(#model-select)", has_text="canonical_face_model.obj"
+                     ).wait_for()
+        wait_for_change(page, before)  # the MediaPipe mesh is drawn
+        errors = page.locator("#error-message")
+        # the OBJ has no feature points: the page says it has no rig, nothing about song.fdp
+        if errors.count():
+            assert "song" not in errors.inner_text(), errors.inner_text()
+            page.locator("#error-message .v-alert__close button").click()

@@ -30,6 +30,8 @@ MODEL_ITEMS = "model_items"
 SECOND_MODEL = "second_model"
 MESH_UPLOAD = "mesh_upload"
 POINTS_UPLOAD = "points_upload"
+#: The Import button's request: the files it imports (see ModelPanel.on_import)
+IMPORT_REQUEST = "import_request"
 CLEANUP = "cleanup"
 
 # -- plugins -----------------------------------------------------------------

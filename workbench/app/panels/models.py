@@ -6,6 +6,15 @@ from workbench.app import keys
 from workbench.app.panel import Panel, upload_content, upload_list
 from workbench.errors import WorkbenchError
 
+#: The Import button: the names of the files in the two fields (File objects in the page).
+IMPORT_JS = (f"{keys.IMPORT_REQUEST} = {{t: Date.now(), "
+             f"mesh: [].concat({keys.MESH_UPLOAD} || []).map((f) => f.name), "
+             f"points: [].concat({keys.POINTS_UPLOAD} || []).map((f) => f.name)}}")
+
+
+def _names(value) -> list[str]:
+    return sorted(f.get("name", "") for f in upload_list(value))
+
 
 class ModelPanel(Panel):
     """Model pickers, the import of an uploaded mesh (+ feature points) and the clean-up card."""
@@ -23,7 +32,9 @@ class ModelPanel(Panel):
         s[keys.MESH_UPLOAD] = None
         s[keys.POINTS_UPLOAD] = None
         s[keys.CLEANUP] = None
+        s[keys.IMPORT_REQUEST] = None
         s.change(keys.MODEL)(self.on_model)
+        s.change(keys.IMPORT_REQUEST, keys.MESH_UPLOAD, keys.POINTS_UPLOAD)(self.on_import)
         s.change(keys.SECOND_MODEL)(self.on_second)
         self.ctrl.import_model = self.import_model
         self.ctrl.clean_model = self.clean_model
@@ -55,6 +66,24 @@ class ModelPanel(Panel):
             self.state[keys.SECOND_MODEL] = self.ws.second_spec
             return
         self.app.push()
+
+    def on_import(self, **_) -> None:
+        """The Import button was pressed: import once the server has the files it names.
+
+        The page reads a chosen file and sends it when the connection is free, so a
+        points file chosen while a big mesh is on its way can arrive after the press; the
+        press names the files the fields hold, and the import waits for them (the
+        fields' changes call here again).
+        """
+        request = self.state[keys.IMPORT_REQUEST]
+        if not isinstance(request, dict):
+            return
+        s = self.state
+        if (_names(s[keys.MESH_UPLOAD]) != sorted(request.get("mesh") or [])
+                or _names(s[keys.POINTS_UPLOAD]) != sorted(request.get("points") or [])):
+            return  # a field's files are still on their way
+        s[keys.IMPORT_REQUEST] = None
+        self.import_model()
 
     def import_model(self) -> None:
         meshes = upload_list(self.state[keys.MESH_UPLOAD])
@@ -112,7 +141,7 @@ class ModelPanel(Panel):
                       v_model=(keys.POINTS_UPLOAD,), density="compact",
                       accept=".json,.fdp,.txt", id="points-upload", hide_details=True,
                       classes="mb-1")
-        v3.VBtn("Import", click=self.ctrl.import_model, disabled=(f"!{keys.MESH_UPLOAD}",),
+        v3.VBtn("Import", click=IMPORT_JS, disabled=(f"!{keys.MESH_UPLOAD}",),
                 size="small", variant="tonal", prepend_icon="mdi-upload", id="import-btn",
                 classes="mb-2")
         c = keys.CLEANUP
