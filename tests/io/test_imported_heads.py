@@ -58,24 +58,40 @@ def _check_lid(model, rig, fap: str, value: float, folds: bool = False) -> dict:
     return changes
 
 
+@pytest.mark.parametrize("value", [512, 1024, 2048])
 @pytest.mark.parametrize("fap", list(LIDS))
-def test_song_lids_close_without_folds_or_touching_the_other_lid(song, fap):
+def test_song_lids_close_without_folds_or_touching_the_other_lid(song, fap, value):
+    """Half, fully (1024 IRISD: the margin reaches the other margin's height) and past
+    shut: no triangle of any part turns over (song folded 7 + 1 lash triangles per upper
+    lid and 2 per lower lid at 1024 before the lid weights' correction)."""
     m, rig = song
     assert {"3.7", "3.8", "3.11", "3.12"} <= set(rig.model.feature_points)  # derived
-    _check_lid(m, rig, fap, 512)
+    _check_lid(m, rig, fap, value)
 
 
+def test_song_lids_stop_where_they_meet(song):
+    # past the opening, the margin stops at the other margin's height (lids_meet)
+    m, rig = song
+    for up, low, fap in (("3.1", "3.3", "close_t_l_eyelid"), ("3.2", "3.4", "close_t_r_eyelid")):
+        shut = rig.deformed_model({fap: 4096})
+        assert shut.position(up)[1] == pytest.approx(m.position(low)[1], abs=1e-9)
+        both = rig.deformed_model({fap: 1024, fap.replace("_t_", "_b_"): 1024})
+        assert both.position(up)[1] == pytest.approx(both.position(low)[1], abs=1e-9)
+        mid = 0.5 * (m.position(up)[1] + m.position(low)[1])
+        assert both.position(up)[1] == pytest.approx(mid, abs=1e-9)
+
+
+@pytest.mark.parametrize("value", [512, 1024])
 @pytest.mark.parametrize("fap", list(LIDS))
-def test_lids_of_a_head_without_corner_points(fap):
+def test_lids_of_a_head_without_corner_points(fap, value):
     """generic-a with 3.7/3.8/3.11/3.12 removed lids as well as with them: the derived
-    corners are the removed ones, so the pose is the same, the other lid stays, and the
-    upper lids fold nothing. (Raising a lower lid by 512 folds 2 triangles on generic-a
-    even with its own corners: the rig's, not the corners'.)"""
+    corners are the removed ones, so the pose is the same, the other lid stays, and no lid
+    folds, half or fully shut. (Raising a lower lid by 512 folded 2 triangles on generic-a
+    even with its own corners before the lid weights' correction.)"""
     m, rig = _cornerless("generic-a")
-    lower = LIDS[fap][1] == "lower"
-    changes = _check_lid(m, rig, fap, 512, folds=lower)
+    changes = _check_lid(m, rig, fap, value)
     full = resolve_model("generic-a")
-    want = pose_changes(full, build_rig(full).pose({fap: 512}))
+    want = pose_changes(full, build_rig(full).pose({fap: value}))
     assert changes == want
 
 

@@ -21,7 +21,10 @@ Translations (FAPs 3-22, 31-46, 51-68)
     rule, XF-FAP ``adjustFAPs``), so a stream that drives one contour (VREng
     sends only 51-60) moves the whole lip instead of stretching it between a
     moving and a still contour. ``kinematics(..., copy_lips=False)`` turns it
-    off. Eyelids 19-22 move 3.1-3.4 vertically in IRISD.
+    off. Eyelids 19-22 move 3.1-3.4 vertically in IRISD; a lid margin never passes the
+    other lid's margin: when a frame asks for more than the opening between them (above
+    1024 IRISD for one lid alone on a neutral face whose IRISD0 is the opening), both stop
+    where they meet, each having moved at its own pace (:func:`lids_meet`).
 Jaw (3, 14, 15)
     They move 2.1 and, by the same amount, the other skin points on the jaw
     bone: 2.10 (chin boss; FAP 18 adds on top), 2.11 and 2.12 (chin corners),
@@ -98,6 +101,7 @@ __all__ = [
     "complete_lip_pairs",
     "frame_values",
     "kinematics",
+    "lids_meet",
     "motion",
     "rotation_matrix",
     "rigid_transform",
@@ -113,6 +117,9 @@ EYE_FAPS = {"eyeball_l": (23, 25, 27, 29), "eyeball_r": (24, 26, 28, 30)}
 #: Head rotation FAPs: pitch, yaw, roll.
 HEAD_FAPS = (48, 49, 50)
 TONGUE_ROLL = 47
+#: (upper, lower) lid margin points of each eye: they stop where they meet
+#: (:func:`lids_meet`).
+LID_PAIRS = (("3.1", "3.3"), ("3.2", "3.4"))
 #: Part roles whose vertices the rig deforms (the others move rigidly).
 DEFORMABLE_ROLES = ("skin", "tongue")
 #: Part roles that follow the jaw rigidly.
@@ -490,6 +497,34 @@ def _values(x: FapFrame | np.ndarray | Mapping[int | str, float]) -> np.ndarray:
     return v
 
 
+def lids_meet(kin: Kinematics, D: np.ndarray) -> None:
+    """Stop the lid margins of each eye where they meet (in place).
+
+    With ``g`` the neutral height of 3.1 above 3.3 (3.2 above 3.4), ``a`` the upper
+    margin's travel down and ``b`` the lower margin's travel up in ``D``: when
+    ``a + b > g`` the two would cross, and each vertical travel is scaled by
+    ``g / (a + b)``, so that both stop at the same height, where two margins moving at
+    their own constant pace meet. Other components and points are left alone.
+
+    Parameters
+    ----------
+    kin
+        The model's kinematics.
+    D
+        (K, 3) feature-point displacements, model units; changed in place.
+    """
+    for up, low in LID_PAIRS:
+        i, j = kin._index.get(up), kin._index.get(low)
+        if i is None or j is None:
+            continue
+        g = float(kin.positions[i, 1] - kin.positions[j, 1])
+        a, b = -float(D[i, 1]), float(D[j, 1])
+        if g > 0 and a + b > g:
+            t = g / (a + b)
+            D[i, 1] = -a * t
+            D[j, 1] = b * t
+
+
 def motion(kin: Kinematics, values: FapFrame | np.ndarray | Mapping[int | str, float]
            ) -> Motion:
     """Turn FAP values into a :class:`Motion` of a model.
@@ -563,6 +598,8 @@ def motion(kin: Kinematics, values: FapFrame | np.ndarray | Mapping[int | str, f
                 R = R @ rotation_matrix(_axis(n), v[n] * u[n])
         head = rigid_transform(R, kin.head_pivot)
 
+    if v[19] or v[20] or v[21] or v[22]:
+        lids_meet(kin, D)
     D.setflags(write=False)
     v.setflags(write=False)
     return Motion(

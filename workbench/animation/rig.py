@@ -45,6 +45,7 @@ from workbench.animation.influence import (  # noqa: F401 - the method's constan
     TWIN_OFFSET,
     smoothstep,
 )
+from workbench.animation.lids import correct_lids
 from workbench.animation.motion import Kinematics, Motion, kinematics, motion
 from workbench.errors import FeaturePointError, WorkbenchError
 from workbench.geometry.cage import enclosing_cage
@@ -236,8 +237,12 @@ class Rig:
                 _transform(V, T, res)
                 V = res
             out[name] = V
+        if not moving:
+            return out
+        # lids shut without folding (their weights' correction: workbench.animation.lids)
+        out = correct_lids(self, out, D, H)
         # parts resting on the skin (eyelashes) are carried along by it
-        return carry_followers(self.model, out, H) if moving else out
+        return carry_followers(self.model, out, H)
 
     def deformed_model(self, x: FapFrame | Motion | np.ndarray | Mapping[int | str, float]
                        ) -> FaceModel:
