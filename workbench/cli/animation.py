@@ -25,6 +25,7 @@ from workbench.cli.core import (
     print_json,
     size_of,
 )
+from workbench.cli.options import RigidOpt
 from workbench.errors import WorkbenchError
 
 
@@ -73,15 +74,17 @@ def pose(
                      "largest displacement (model units) as JSON."),
     ] = None,
     method: MethodOpt = "workbench",
+    rigid: RigidOpt = None,
 ) -> None:
     """Pose a model with FAP values and render it (e.g. --fap open_jaw=512)."""
     from workbench import mpeg4
     from workbench.datasets import resolve_model
     from workbench.methods import build as build_method_rig
+    from workbench.prepare.parts import mark_rigid
     from workbench.view.render import render_model
 
     wh = size_of(size)
-    m = resolve_model(model, points)
+    m = mark_rigid(resolve_model(model, points), rigid or [])
     frame = _frame_from_options(fap or [], viseme, expression)
     rig = build_method_rig(m, method)
     mot = rig.motion(frame)
@@ -133,6 +136,7 @@ def animate(
     size: SizeOpt = "640x480",
     view: ViewOpt = View.front,
     method: MethodOpt = "workbench",
+    rigid: RigidOpt = None,
 ) -> None:
     """Play a .fap file on a model into an MP4 video or PNG frames (with a progress bar)."""
     from workbench.animation.fap import check_fps, iter_held, iter_timed
@@ -145,7 +149,9 @@ def animate(
     wh = size_of(size)
     if fps is not None and check_fps(fps):
         raise WorkbenchError(f"--fps {fps:g}: give {check_fps(fps)}")
-    m = resolve_model(model, points)
+    from workbench.prepare.parts import mark_rigid
+
+    m = mark_rigid(resolve_model(model, points), rigid or [])
     rig = build_method_rig(m, method)
     shown = 0
 

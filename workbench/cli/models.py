@@ -24,6 +24,7 @@ from workbench.cli.core import (
     print_json,
     size_of,
 )
+from workbench.cli.options import RigidOpt
 from workbench.errors import WorkbenchError
 
 
@@ -126,13 +127,15 @@ def clean(
     close_holes: Annotated[
         int, typer.Option("--close-holes", help="Close holes up to this many edges (0 = off).")
     ] = 0,
+    rigid: RigidOpt = None,
 ) -> None:
     """Clean an imported model (pymeshlab) and write it with its feature points."""
     from workbench.datasets import resolve_model
     from workbench.io import save_model
     from workbench.prepare.cleanup import clean as run_clean
+    from workbench.prepare.parts import mark_rigid
 
-    m = resolve_model(model, points)
+    m = mark_rigid(resolve_model(model, points), rigid or [])
     cleaned, rep = run_clean(m, close_holes=close_holes > 0, max_hole_edges=max(close_holes, 3))
     written = save_model(cleaned, output)
     if report is not None:

@@ -23,6 +23,7 @@ from workbench.cli.core import (
     print_json,
     size_of,
 )
+from workbench.cli.options import RigidOpt
 from workbench.errors import WorkbenchError
 
 
@@ -86,10 +87,12 @@ def show(
     size: SizeOpt = "800x600",
     view: ViewOpt = View.front,
     method: MethodOpt = "workbench",
+    rigid: RigidOpt = None,
 ) -> None:
     """Render any plugin's layer offscreen to a PNG."""
     from workbench.api import Workbench
     from workbench.datasets import resolve_model
+    from workbench.prepare.parts import mark_rigid
     from workbench.view.plugin import load_plugin
 
     wh = size_of(size)
@@ -97,7 +100,8 @@ def show(
     given = _plugin_params(param or [])
     by_name = {q.name: q for q in p.parameters}
     params = {k: (by_name[k].parse(v) if k in by_name else v) for k, v in given.items()}
-    models = [resolve_model(model, points)] + ([resolve_model(other)] if other else [])
+    models = [mark_rigid(resolve_model(model, points), rigid or [])] + (
+        [resolve_model(other)] if other else [])
     wb = Workbench(*models, faps=fap_values(fap or []) or None,
                    **({} if method == "workbench" else {"method": method}))
     layer = wb.layer(plugin, **params)

@@ -1,0 +1,17 @@
+"""Options shared by several commands that are not part of every command's core set."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import typer
+
+__all__ = ["RigidOpt"]
+
+#: ``--rigid PART`` (repeatable): a part resting on the skin moves with the head only.
+RigidOpt = Annotated[
+    list[str] | None,
+    typer.Option("--rigid", metavar="PART",
+                 help="Keep this part rigid (it moves with the head only) instead of following "
+                      "the skin it rests on; repeatable. facewb clean --rigid stores it."),
+]
