@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
@@ -76,6 +77,8 @@ EXCLUDE_SHARE = (0.1, 0.4)
 EXCLUDE_MIN = 0.02
 #: Share of the full diagram's coordinates every vertex keeps (:func:`exclude_masked_sites`).
 EXCLUDE_KEEP = 0.05
+#: Pools smaller than this name their sets by one int64 bit mask each.
+_BITS = 63
 #: Smallest divisor of the renormalisation (:func:`skin_operator`).
 RENORMALISE_FLOOR = 0.5
 #: A feature-point row may deviate from the unit row by this much before enforcement
@@ -517,8 +520,7 @@ def exclude_masked_sites(S: sp.csc_matrix, factors: np.ndarray, moving: np.ndarr
         (S.nnz,) ``a S'`` of the pool sites, aligned with ``S.data``: masked weights
         already.
     """
-    n, M = S.shape
-    col = np.repeat(np.arange(M), np.diff(S.indptr))
+    n = S.shape[0]
     rows_of = S.indices
     lost = np.zeros(n)
     f_all = np.zeros(S.nnz)  # f_s = masked / Sibson weight on the moving columns
@@ -543,19 +545,32 @@ def exclude_masked_sites(S: sp.csc_matrix, factors: np.ndarray, moving: np.ndarr
     if not rows.size or not pool_list:
         return S.data.copy(), np.zeros(S.nnz)
     pool = np.array(pool_list)
-    Fp = np.zeros((n, len(pool)))
-    for j, s in enumerate(pool):
-        a_, b_ = S.indptr[s], S.indptr[s + 1]
-        Fp[rows_of[a_:b_], j] = f_all[a_:b_]
-    Fp = Fp[rows]
-    member, t0, t1 = threshold_intervals(Fp)
-    # The diagram of threshold t in (t0, t1) leaves out the pool sites with f <= t0.
-    gone = Fp[member] <= t0[:, None]
-    if len(pool) < 63:  # one integer per set: a 1-D unique, many times faster than rows
+    if len(pool) < _BITS:  # one integer per set: the intervals straight from S's entries
+        sel = np.concatenate([np.arange(S.indptr[s], S.indptr[s + 1]) for s in pool])
+        j_of = np.repeat(np.arange(len(pool)), np.diff(S.indptr)[pool])
+        pos_f = f_all[sel] > 0  # a pool site is in a row's diagram while t < f
+        place = np.full(n, -1, np.int64)
+        place[rows] = np.arange(len(rows))
+        er, ej, ef = place[rows_of[sel][pos_f]], j_of[pos_f], f_all[sel][pos_f]
+        inside_rows = er >= 0
+        er, ej, ef = er[inside_rows], ej[inside_rows], ef[inside_rows]
+        by = np.lexsort((ef, er))
+        member, t0, t1, present = _intervals(er[by], ej[by], ef[by], len(rows))
+        every = (1 << len(pool)) - 1
+        keys, subset = np.unique(every & ~present, return_inverse=True)
         bits = np.left_shift(1, np.arange(len(pool), dtype=np.int64))
-        keys, subset = np.unique(gone @ bits, return_inverse=True)
         left_out = [pool[(k & bits) != 0] for k in keys]
     else:
+        Fp = np.zeros((len(rows), len(pool)))
+        place = np.full(n, -1, np.int64)
+        place[rows] = np.arange(len(rows))
+        for j, s in enumerate(pool):
+            a_, b_ = S.indptr[s], S.indptr[s + 1]
+            at_ = place[rows_of[a_:b_]]
+            Fp[at_[at_ >= 0], j] = f_all[a_:b_][at_ >= 0]
+        member, t0, t1 = threshold_intervals(Fp)
+        # The diagram of threshold t in (t0, t1) leaves out the pool sites with f <= t0.
+        gone = Fp[member] <= t0[:, None]
         keys, subset = np.unique(np.packbits(gone, axis=1), axis=0, return_inverse=True)
         left_out = [pool[np.unpackbits(k, count=len(pool)).astype(bool)] for k in keys]
     r = rows[member]
@@ -563,10 +578,8 @@ def exclude_masked_sites(S: sp.csc_matrix, factors: np.ndarray, moving: np.ndarr
     qr, c = r[Sg.row], Sg.col.astype(np.int64)
     # The natural-neighbour region stays that of the full diagram (a site that only
     # becomes a neighbour once others are removed gains no weight).
-    key = c * n + qr
-    full = col * n + rows_of  # ascending: CSC with sorted indices
-    at = np.minimum(np.searchsorted(full, key), S.nnz - 1)
-    inside = full[at] == key
+    at = _entry_of(S.indptr.astype(np.int64), rows_of.astype(np.int64), c, qr.astype(np.int64))
+    inside = at >= 0
     d = (a[qr] * (t1 - t0)[Sg.row] * Sg.data)[inside]
     at, c = at[inside], c[inside]
     pooled = np.isin(c, pool)
@@ -575,6 +588,70 @@ def exclude_masked_sites(S: sp.csc_matrix, factors: np.ndarray, moving: np.ndarr
     blended = scale[rows_of] * S.data + np.bincount(at[~pooled], d[~pooled], minlength=S.nnz)
     done = np.bincount(at[pooled], d[pooled], minlength=S.nnz)
     return blended, done
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _intervals(er, ej, ef, n_rows):  # pragma: no cover - compiled
+    """:func:`threshold_intervals` from the pool entries of each row, and the sites present
+    in each interval's diagram.
+
+    ``er, ej, ef``: the row (0..n_rows-1), pool column and factor (> 0) of each entry,
+    sorted by row then factor. A row's cuts are 0, its factors strictly between 0 and 1,
+    and 1, each once; the diagram of a threshold in (t0, t1) keeps the pool sites with
+    ``f > t0``: bit j of ``present`` (the others, ``f = 0`` or absent, are left out).
+    """
+    cap = 2 * n_rows + er.shape[0]
+    member = np.empty(cap, np.int64)
+    t0 = np.empty(cap)
+    t1 = np.empty(cap)
+    present = np.empty(cap, np.int64)
+    m = 0
+    k = 0
+    ne = er.shape[0]
+    for row in range(n_rows):
+        lo = k
+        while k < ne and er[k] == row:
+            k += 1
+        prev = 0.0
+        for i in range(lo, k + 1):
+            cut = ef[i] if i < k else 1.0
+            if cut >= 1.0:
+                cut = 1.0
+            if i < k and cut == prev:
+                continue
+            if cut <= prev:  # only 1 (or past it) left, already closed
+                break
+            bits = 0
+            for e in range(lo, k):
+                if ef[e] > prev:
+                    bits |= np.int64(1) << ej[e]
+            member[m] = row
+            t0[m] = prev
+            t1[m] = cut
+            present[m] = bits
+            m += 1
+            prev = cut
+            if cut >= 1.0:
+                break
+    return member[:m], t0[:m], t1[:m], present[:m]
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _entry_of(indptr, indices, cols, rows):  # pragma: no cover - compiled
+    """Position of entry (rows[i], cols[i]) in a CSC matrix with sorted indices, -1 where
+    it is not stored (binary search in the column)."""
+    out = np.empty(cols.shape[0], np.int64)
+    for i in range(cols.shape[0]):
+        lo = indptr[cols[i]]
+        hi = indptr[cols[i] + 1]
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if indices[mid] < rows[i]:
+                lo = mid + 1
+            else:
+                hi = mid
+        out[i] = lo if lo < indptr[cols[i] + 1] and indices[lo] == rows[i] else -1
+    return out
 
 
 def threshold_intervals(F: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -1,0 +1,54 @@
+"""The compiled bookkeeping of ``influence.exclude_masked_sites`` against the numpy code it
+replaces and brute force: the threshold intervals and their sets straight from the sparse
+entries (``_intervals``) against ``threshold_intervals`` on the dense factors and a loop,
+the entry lookup (``_entry_of``) against a dense table, and the bit-mask path of the whole
+step against its dense path (the one pools of 63 sites or more take)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+from test_rig_corners import exclude, exclusion_case
+
+from workbench.animation import influence as steps
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_intervals_and_present_sets_against_the_dense_rule(seed):
+    rng = np.random.default_rng(seed)
+    F = rng.choice([0.0, 1.0, 0.25, 0.5, 0.75], size=(60, 5))
+    F[:15] = rng.uniform(0, 1, size=(15, 5))
+    F[20] = 0.0  # a row with no pool entry at all
+    er, ej = np.nonzero(F > 0)
+    ef = F[er, ej]
+    by = np.lexsort((ef, er))
+    member, t0, t1, present = steps._intervals(er[by], ej[by], ef[by], len(F))
+    row, w0, w1 = steps.threshold_intervals(F)
+    assert np.array_equal(member, row) and np.array_equal(t0, w0) and np.array_equal(t1, w1)
+    bits = 1 << np.arange(F.shape[1])
+    want = ((F[row] > w0[:, None]) * bits).sum(axis=1)  # in the diagram while f > t
+    assert np.array_equal(present, want)
+
+
+def test_entry_of_against_a_dense_table():
+    rng = np.random.default_rng(3)
+    A = sp.random(40, 30, density=0.2, random_state=4, format="csc")
+    A.sort_indices()
+    pos = -np.ones(A.shape, np.int64)
+    cols = np.repeat(np.arange(A.shape[1]), np.diff(A.indptr))
+    pos[A.indices, cols] = np.arange(A.nnz)
+    r = rng.integers(0, A.shape[0], 500)
+    c = rng.integers(0, A.shape[1], 500)
+    got = steps._entry_of(A.indptr.astype(np.int64), A.indices.astype(np.int64), c, r)
+    assert np.array_equal(got, pos[r, c])
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_bit_masks_and_dense_sets_give_the_same_exclusion(seed, monkeypatch):
+    sites, V, S, dense, f, site_moves, rows, w = exclusion_case(seed)
+    fast = exclude(S, f, site_moves, sites, V)
+    monkeypatch.setattr(steps, "_BITS", 0)
+    slow = exclude(S, f, site_moves, sites, V)
+    for a, b in zip(fast, slow, strict=True):
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-15)
