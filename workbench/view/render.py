@@ -142,6 +142,9 @@ def add_model(
                 else part_to_polydata(part, posed))
         if part.role == "skin" and skin_scalars is not None:
             mesh.point_data["scalars"] = np.asarray(skin_scalars)
+            mesh.point_data.active_scalars_name = "scalars"
+        elif image is None and "rgb" in mesh.point_data:
+            mesh.point_data.active_scalars_name = "rgb"
         shaded = smooth_normals(mesh)
         kw = dict(smooth_shading=True, specular=0.15, specular_power=12.0, opacity=opacity)
         if part.role == "skin" and skin_scalars is not None:
@@ -154,8 +157,22 @@ def add_model(
             actor = pl.add_mesh(shaded, color=part_color(part), **kw)
         if part.role == "skin" and faces_outward(part):
             draw_inside_as_cavity(actor)
+        _draw_natively(actor, shaded)
         meshes[part.name] = mesh
     return meshes
+
+
+def _draw_natively(actor, shaded) -> None:
+    """Feed ``actor``'s mapper straight from the native normals filter ``shaded``.
+
+    ``add_mesh`` puts PyVista's Python stages (smooth shading, active scalars) between
+    the filter and the mapper; they re-run in Python on every frame that moves the
+    points, for each part (a fifth of an animation frame), while all they do once the
+    mapper is set up is pass the filter's output on. The mapper keeps the colour
+    settings ``add_mesh`` gave it, and colours by the input's active scalars, which
+    the filter passes on (:func:`add_model` makes the coloured array the active one).
+    """
+    actor.GetMapper().SetInputConnection(shaded.GetOutputPort())
 
 
 def draw_inside_as_cavity(actor) -> None:
@@ -551,6 +568,27 @@ def layer_image(
 
 # -- animation -----------------------------------------------------------------
 
+#: Anti-aliasing of animation frames, cheapest last but one.
+FRAME_ANTIALIASING = ("fxaa", "none", "msaa")
+
+
+def set_frame_antialiasing(pl: pv.Plotter, antialias: str) -> None:
+    """Set ``pl``'s anti-aliasing for frames at video rate (before its first render).
+
+    Multisampling is most of a frame's cost on Mesa's llvmpipe (a 19k-vertex mesh at
+    640x480: 15 ms without, 55 ms with 4 samples); stills keep the plotter's
+    multisampling (``"msaa"``). FXAA smooths the edges in one screen pass, about as
+    much CPU time again as drawing the face; ``"none"`` draws the edges as they fall.
+    (VTK's own switch: PyVista's ``enable_anti_aliasing("fxaa")`` falls back to costly
+    SSAA under EGL.)
+    """
+    if antialias == "msaa":
+        return
+    pl.ren_win.SetMultiSamples(0)
+    for ren in pl.renderers:
+        ren.SetUseFXAA(antialias == "fxaa")
+
+
 
 def animate(
     rig,
@@ -561,6 +599,7 @@ def animate(
     view: str = "front",
     n_frames: int | None = None,
     progress: bool = True,
+    antialias: str = "fxaa",
 ) -> Path:
     """Render FAP frames on a rigged model to an MP4 file or a folder of PNGs.
 
@@ -589,6 +628,9 @@ def animate(
         Number of frames, for the progress bar (optional).
     progress
         Show a rich progress bar.
+    antialias
+        One of :data:`FRAME_ANTIALIASING`: ``"fxaa"`` (smoothed edges),
+        ``"none"`` (fastest), or ``"msaa"`` (the stills' multisampling, slowest).
 
     Returns
     -------
@@ -605,15 +647,11 @@ def animate(
             "or a folder name for PNG frames)")
     if not to_video and output.exists() and not output.is_dir():
         raise WorkbenchError(f"{output}: exists and is not a folder (PNG frames go in a folder)")
+    if antialias not in FRAME_ANTIALIASING:
+        raise WorkbenchError(f"antialias {antialias!r}: one of {', '.join(FRAME_ANTIALIASING)}")
     model = rig.model
     pl = make_plotter(size)
-    # Frames at video rate: multisampling is most of a frame's cost on Mesa's llvmpipe
-    # (15 ms without, 55 ms with 4 samples at 640x480); FXAA smooths the edges for a
-    # fraction of that. Stills keep the plotter's multisampling. (VTK's own switch:
-    # PyVista's enable_anti_aliasing("fxaa") falls back to costly SSAA under EGL.)
-    pl.ren_win.SetMultiSamples(0)
-    for ren in pl.renderers:
-        ren.UseFXAAOn()
+    set_frame_antialiasing(pl, antialias)
     try:
         meshes = add_model(pl, model, textures=True)
         set_view(pl, model, view)
