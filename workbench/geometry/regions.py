@@ -359,33 +359,38 @@ def _dijkstra_rows(indptr, indices, weights, seeds, limit, out):  # pragma: no c
     for si in nb.prange(seeds.shape[0]):
         dist = out[si]
         heap = np.empty(n, np.int64)
+        key = np.empty(n)  # the keys beside the heap: no indirect load per comparison
         pos = np.full(n, -1, np.int64)
         size = 1
         heap[0] = seeds[si]
+        key[0] = 0.0
         pos[seeds[si]] = 0
         dist[seeds[si]] = 0.0
         while size > 0:
             u = heap[0]
+            du = key[0]
             pos[u] = -2
             size -= 1
             if size > 0:  # last leaf to the root, sifted down
                 x = heap[size]
+                kx = key[size]
                 i = 0
                 while True:
                     c = 2 * i + 1
                     if c >= size:
                         break
-                    if c + 1 < size and dist[heap[c + 1]] < dist[heap[c]]:
+                    if c + 1 < size and key[c + 1] < key[c]:
                         c += 1
-                    if dist[heap[c]] < dist[x]:
+                    if key[c] < kx:
                         heap[i] = heap[c]
+                        key[i] = key[c]
                         pos[heap[i]] = i
                         i = c
                     else:
                         break
                 heap[i] = x
+                key[i] = kx
                 pos[x] = i
-            du = dist[u]
             for k in range(indptr[u], indptr[u + 1]):
                 v = indices[k]
                 if pos[v] == -2:
@@ -400,13 +405,15 @@ def _dijkstra_rows(indptr, indices, weights, seeds, limit, out):  # pragma: no c
                     size += 1
                 while i > 0:  # sift up
                     p = (i - 1) // 2
-                    if dist[heap[p]] > nd:
+                    if key[p] > nd:
                         heap[i] = heap[p]
+                        key[i] = key[p]
                         pos[heap[i]] = i
                         i = p
                     else:
                         break
                 heap[i] = v
+                key[i] = nd
                 pos[v] = i
 
 
