@@ -2,6 +2,13 @@
 
 The measure behind ``facewb pose --report``: every posed part against its own
 neutral positions, in model units.
+
+A triangle counts as flipped when its normal turned over against the neutral *after the
+part's best-fitting rotation is taken out* (:func:`best_rotation`, the Kabsch fit of the
+posed vertices to the neutral ones): a rigid turn is not a fold, and without this an
+eyeball looking 148 degrees down (``interpolation_emot.fap`` asks that, 2.2 times the
+standard's range) counted 400 "flipped" triangles, and a head turned past 90 degrees all
+of the skin's.
 """
 
 from __future__ import annotations
@@ -14,11 +21,24 @@ import numpy as np
 from workbench.geometry.topology import flipped_faces_against
 from workbench.model import FaceModel
 
-__all__ = ["MOVE_TOLERANCE", "PartChange", "pose_changes"]
+__all__ = ["MOVE_TOLERANCE", "PartChange", "best_rotation", "pose_changes"]
 
 #: A vertex counts as moved when it moved farther than this fraction of the face size
 #: (rounding in the compiled pose leaves displacements of ~1e-15 model units).
 MOVE_TOLERANCE = 1e-9
+
+
+def best_rotation(V0: np.ndarray, V1: np.ndarray) -> np.ndarray:
+    """The rotation ``R`` (3, 3) that best maps ``V0`` onto ``V1`` about their centroids.
+
+    Least squares (Kabsch): ``R`` minimises ``sum |(V1 - c1) - R (V0 - c0)|^2`` over proper
+    rotations (det +1, so a mirror image is not "rotated back").
+    """
+    A = np.asarray(V0, np.float64) - np.mean(V0, axis=0)
+    B = np.asarray(V1, np.float64) - np.mean(V1, axis=0)
+    U, _, Vt = np.linalg.svd(B.T @ A)
+    d = np.sign(np.linalg.det(U @ Vt)) or 1.0
+    return U @ np.diag([1.0, 1.0, d]) @ Vt
 
 
 @dataclass(frozen=True)
@@ -28,7 +48,8 @@ class PartChange:
     Attributes
     ----------
     flipped_triangles
-        Triangles whose normal turned over against the neutral pose.
+        Triangles whose normal turned over against the neutral pose, the part's
+        best-fitting rotation taken out (a rigid turn flips nothing).
     moved_vertices
         Vertices that moved farther than :data:`MOVE_TOLERANCE` times the face size.
     max_displacement
@@ -66,7 +87,10 @@ def pose_changes(model: FaceModel, posed: Mapping[str, np.ndarray]) -> dict[str,
     for name, part in model.parts.items():
         V1 = np.asarray(posed.get(name, part.vertices), np.float64)
         d = np.linalg.norm(V1 - part.vertices, axis=1)
-        flipped = flipped_faces_against(part.vertices, V1, part.faces)
+        V0 = part.vertices
+        if d.max(initial=0.0) > tol and len(V0) >= 3:
+            V0 = V0 @ best_rotation(V0, V1).T  # turned as the part turned
+        flipped = flipped_faces_against(V0, V1, part.faces)
         out[name] = PartChange(int(len(flipped)), int((d > tol).sum()),
                                float(d.max(initial=0.0)))
     return out
