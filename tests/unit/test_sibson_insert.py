@@ -137,3 +137,41 @@ def test_sites_beyond_twice_the_reach_do_not_change_a_row():
     assert a[-1] == 0.0
     np.testing.assert_allclose(a[:-1], row.toarray()[0], rtol=0, atol=1e-14)
     assert S.sibson_coordinates(near, x).toarray()[0, -1] > 0.0
+
+
+def test_a_workers_single_thread_is_kept():
+    """A sweep worker sets numba to one thread: the Sibson passes and the mesh walks use
+    no more, and leave the caller's setting as it was (issue 12: no oversubscription)."""
+    import threading
+
+    import numba
+
+    from workbench.geometry import regions
+
+    sites, k = random_case(8)
+    Q = np.random.default_rng(2).uniform(-0.5, 0.5, size=(40, 3))
+    seen = {}
+
+    def worker():
+        numba.set_num_threads(1)
+        seen["threads"] = S.kernel_threads()
+        S.sibson_coordinates(sites, Q)
+        A = regions.length_adjacency(*_strip())
+        regions.edge_distance(np.zeros((A.shape[0], 3)), None, [0, 1], adjacency=A, workers=2)
+        seen["after"] = numba.get_num_threads()
+
+    t = threading.Thread(target=worker)
+    t.start()
+    t.join()
+    assert seen == {"threads": 1, "after": 1}
+    before = numba.get_num_threads()
+    S.sibson_coordinates(sites, Q)
+    assert numba.get_num_threads() == before
+
+
+def _strip():
+    """A strip of 8 triangles."""
+    V = np.array([[i, j, 0.0] for i in range(5) for j in range(2)])
+    F = np.array([[2 * i, 2 * i + 2, 2 * i + 1] for i in range(4)]
+                 + [[2 * i + 1, 2 * i + 2, 2 * i + 3] for i in range(4)])
+    return V, F

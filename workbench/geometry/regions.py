@@ -315,8 +315,8 @@ def edge_distance(
     adjacency
         Precomputed :func:`length_adjacency`.
     workers
-        Threads to share the seeds among (compiled, one search per seed); give no more
-        than the free cores.
+        Threads to share the seeds among (compiled, one search per seed), at most the
+        caller's numba setting; give no more than the free cores.
 
     Returns
     -------
@@ -339,9 +339,13 @@ def edge_distance(
         A = A.maximum(B) - A.maximum(B).multiply(both > 0) + both
     A.sort_indices()
     out = np.full((len(s), n), np.inf)
-    numba.set_num_threads(max(1, min(int(workers), numba.config.NUMBA_NUM_THREADS)))
-    _dijkstra_rows(A.indptr.astype(np.int64), A.indices.astype(np.int64),
-                   A.data.astype(np.float64), s, float(max_distance), out)
+    before = numba.get_num_threads()  # never more than the caller's (1 in a sweep worker)
+    numba.set_num_threads(max(1, min(int(workers), before)))
+    try:
+        _dijkstra_rows(A.indptr.astype(np.int64), A.indices.astype(np.int64),
+                       A.data.astype(np.float64), s, float(max_distance), out)
+    finally:
+        numba.set_num_threads(before)
     return out
 
 

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import os
 import weakref
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -296,14 +297,16 @@ def _tables_for(sites: np.ndarray, tri: Delaunay | None) -> tuple[Delaunay, _Tab
 def kernel_threads() -> int:
     """Threads for the compiled Sibson passes: never more than the cores left free.
 
-    ``NUMBA_NUM_THREADS`` in the environment is obeyed as it is (one per sweep worker, say);
-    otherwise at most the cores this process may run on, and one alone when the 1-minute
-    load average says the others are busy: numba's parallel loops slow down several-fold
-    when they share their cores (a rig build measured 1.3 s idle, 10-14 s oversubscribed).
+    At most the caller's own numba setting (``numba.get_num_threads()``: one inside a sweep
+    worker, which sets it so, see ``workbench.study.job``); ``NUMBA_NUM_THREADS`` in the
+    environment is then obeyed as it is; otherwise at most the cores this process may run
+    on, and one alone when the 1-minute load average says the others are busy: numba's
+    parallel loops slow down several-fold when they share their cores (a rig build
+    measured 1.3 s idle, 10-14 s oversubscribed).
     """
     import numba
 
-    cap = numba.config.NUMBA_NUM_THREADS
+    cap = numba.get_num_threads()
     if "NUMBA_NUM_THREADS" in os.environ:
         return cap
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
@@ -311,9 +314,22 @@ def kernel_threads() -> int:
     return max(1, min(cap, cores or 1, free))
 
 
+@contextmanager
+def thread_limit(threads: int):
+    """Run numba's parallel loops on at most ``threads`` threads (and never more than the
+    caller's setting), restoring the caller's setting afterwards."""
+    import numba
+
+    before = numba.get_num_threads()
+    numba.set_num_threads(max(1, min(before, int(threads))))
+    try:
+        yield
+    finally:
+        numba.set_num_threads(before)
+
+
 def _run_kernel(tab: _Tables, X: np.ndarray, start: np.ndarray, cap: int, keep_zeros: bool,
                 chunk: int = _CHUNK, home: np.ndarray | None = None):
-    import numba
 
     n = len(X)
     home = np.zeros(n, np.int64) if home is None else home
@@ -325,37 +341,37 @@ def _run_kernel(tab: _Tables, X: np.ndarray, start: np.ndarray, cap: int, keep_z
     status = np.zeros(n, np.int64)
     reach = np.zeros(n, np.float64)
     steps = 2 * len(tab.verts) + 16 if _WALK_STEPS is None else _WALK_STEPS
-    numba.set_num_threads(kernel_threads())
-    _k.sibson_rows(
-        X,
-        start,
-        home,
-        tab.pts,
-        tab.verts,
-        tab.neigh,
-        tab.geo,
-        tab.cc,
-        tab.r2,
-        tab.flat,
-        tab.fsgn,
-        tab.tau,
-        tab.fc,
-        tab.fn,
-        tab.fa,
-        SNAP_TOLERANCE**2,
-        FLAT_TOLERANCE,
-        NEGATIVE_TOLERANCE,
-        keep_zeros,
-        chunk,
-        cap,
-        steps,
-        buf_idx,
-        buf_val,
-        pos,
-        cnt,
-        status,
-        reach,
-    )
+    with thread_limit(kernel_threads()):
+        _k.sibson_rows(
+            X,
+            start,
+            home,
+            tab.pts,
+            tab.verts,
+            tab.neigh,
+            tab.geo,
+            tab.cc,
+            tab.r2,
+            tab.flat,
+            tab.fsgn,
+            tab.tau,
+            tab.fc,
+            tab.fn,
+            tab.fa,
+            SNAP_TOLERANCE**2,
+            FLAT_TOLERANCE,
+            NEGATIVE_TOLERANCE,
+            keep_zeros,
+            chunk,
+            cap,
+            steps,
+            buf_idx,
+            buf_val,
+            pos,
+            cnt,
+            status,
+            reach,
+        )
     return buf_idx, buf_val, pos, cnt, status, reach
 
 
