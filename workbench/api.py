@@ -45,6 +45,9 @@ class Workbench:
     **rig_options
         Passed to :func:`workbench.animation.rig.build_rig` (``depth``, ``margin``...), or
         ``method="paper"`` (a deformation method, :mod:`workbench.methods`) with its parameters.
+    textures
+        Show the parts' texture images where plugins draw parts plainly
+        (:attr:`workbench.view.session.Session.textures`).
     """
 
     def __init__(
@@ -53,11 +56,12 @@ class Workbench:
         *others: FaceModel | str | Path,
         fp: str = "2.2",
         faps: Mapping[int | str, float] | None = None,
+        textures: bool = False,
         **rig_options: Any,
     ) -> None:
         models = tuple(_as_model(m) for m in (model, *others))
         frame = frame_from_values(faps) if faps else None
-        self.session = Session(models, frame, fp, rig_options)
+        self.session = Session(models, frame, fp, rig_options, textures=textures)
 
     # -- state -------------------------------------------------------------
     def select(self, fp: str) -> Workbench:

@@ -244,7 +244,7 @@ class CleanupReport:
         skin = _tagged(part_to_polydata(cleaned.skin), 0, "skin")
         meshes = [lm(skin)]
         meshes[0].show_scalar_bar = True
-        meshes += accessory_meshes(cleaned, color=ACCESSORY_COLOR)
+        meshes += accessory_meshes(cleaned, color=ACCESSORY_COLOR, textures=session.textures)
         radius = TUBE_RADIUS * model.size
         V = cleaned.skin.vertices
         for lp, code in zip(loops, loop_codes, strict=True):

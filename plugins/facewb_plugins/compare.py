@@ -206,7 +206,7 @@ class CompareModels:
             meshes.append(LayerMesh(skin, scalars="displacement", cmap=cmap, clim=clim,
                                     show_scalar_bar=k == 1, scalar_bar_title=bar, viewport=k))
             for lm in accessory_meshes(m, {q.name: s * q.vertices + t for q in p.parts.values()},
-                                       color=ACCESSORY_COLOR):
+                                       color=ACCESSORY_COLOR, textures=session.textures):
                 lm.viewport = k
                 meshes.append(lm)
             col = f"motion {'AB'[k]} ({fapu})"

@@ -77,7 +77,7 @@ class CompareMethods:
             meshes.append(LayerMesh(skin, scalars="displacement", cmap=cmap, clim=(0.0, top),
                                     show_scalar_bar=k == 1, scalar_bar_title=f"d / {units}0",
                                     viewport=k))
-            for lm in accessory_meshes(model, p, color=ACCESSORY_COLOR):
+            for lm in accessory_meshes(model, p, color=ACCESSORY_COLOR, textures=session.textures):
                 lm.viewport = k
                 meshes.append(lm)
         neutral = part_to_polydata(model.skin)
@@ -85,7 +85,7 @@ class CompareMethods:
         meshes.append(LayerMesh(neutral, scalars="difference", cmap="magma",
                                 clim=(0.0, max(float(diff.max()), 1e-12)),
                                 scalar_bar_title=f"|dA - dB| / {units}0", viewport=2))
-        for lm in accessory_meshes(model, color=ACCESSORY_COLOR):
+        for lm in accessory_meshes(model, color=ACCESSORY_COLOR, textures=session.textures):
             lm.viewport = 2
             meshes.append(lm)
         area = _vertex_area(V, model.skin.faces)

@@ -142,7 +142,8 @@ class FapDisplacement:
         field = LayerMesh(mesh, scalars="magnitude", cmap=cmap,
                           clim=(0.0, top if top > tol else 1.0),
                           scalar_bar_title=f"displacement ({unit_name(model, short=True)})")
-        others = accessory_meshes(model, {p.name: p.vertices for p in posed_model.parts.values()})
+        others = accessory_meshes(model, {p.name: p.vertices for p in posed_model.parts.values()},
+                                  textures=session.textures)
 
         moved = np.flatnonzero(mag > tol)
         keep = moved[thin_points(P[moved], mag[moved], spacing)]

@@ -200,7 +200,7 @@ class GeodesicRegions:
             if contour.n_points:  # no line: the level is beyond the mesh, or no rig region
                 meshes.append(LayerMesh(contour, color=colour, line_width=width,
                                         show_scalar_bar=False, smooth_shading=False))
-        meshes += accessory_meshes(model)
+        meshes += accessory_meshes(model, textures=session.textures)
 
         n_rig = int(rig_region.sum())
         table = []

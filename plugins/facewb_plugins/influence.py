@@ -241,7 +241,8 @@ class InfluenceRegions:
             notes.append(f"{outside} vertices of the rig's region lie outside edge depth x natural "
                          f"neighbours at this depth (the rig uses its own depth)")
         title = f"Influence regions of {fp} (edge depth {depth_text})"
-        return Layer(title, [lm, *accessory_meshes(model)], [label], table=table, notes=notes)
+        return Layer(title, [lm, *accessory_meshes(model, textures=session.textures)], [label],
+                     table=table, notes=notes)
 
     # -- all feature points ----------------------------------------------------
     def _partition(self, session: Session) -> Layer:
@@ -286,4 +287,5 @@ class InfluenceRegions:
                  f"{len(used)} feature points own at least one vertex",
                  "colours are classes (neighbouring patches differ); the labels name the points"]
         return Layer("Skin partition by the feature point of largest weight",
-                     [lm, *accessory_meshes(model)], [label], table=table, notes=notes)
+                     [lm, *accessory_meshes(model, textures=session.textures)], [label],
+                     table=table, notes=notes)

@@ -70,7 +70,7 @@ class SibsonWeights:
         model = session.model
         rig = session.rig()
         mesh = skin_mesh(model)
-        others = accessory_meshes(model, color=(0.95, 0.95, 0.95))
+        others = accessory_meshes(model, color=(0.95, 0.95, 0.95), textures=session.textures)
         if field == "sum":
             total = np.asarray(rig_sibson(rig).sum(axis=1)).ravel()
             mesh.point_data["sum of weights"] = total

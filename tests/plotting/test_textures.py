@@ -106,3 +106,36 @@ def test_untextured_models_render_as_before(name):
     a = render.model_image(m, (160, 120), textures=True)
     b = render.model_image(m, (160, 120), textures=False)
     np.testing.assert_array_equal(a, b)
+
+
+def test_plugins_draw_textured_parts_when_the_session_asks(tmp_path):
+    # accessory_meshes (the parts a plugin draws plainly) on the checker model's textured
+    # "eye": with textures the layer carries the image, and the picture shows its colours
+    from workbench.view.session import Session
+    from workbench.view.toolkit import accessory_meshes
+
+    quad = _checker_quad(tmp_path).parts["quad"]
+    eye = Part("eye", quad.vertices, quad.faces, role="eyeball_l", texcoords=quad.texcoords,
+               texture=quad.texture)
+    skin = Part("skin", quad.vertices - [0, 0, 1], quad.faces, role="skin")
+    model = FaceModel([skin, eye], [FeaturePoint("7.1", position=(0.0, 0.0, -2.0))], name="m")
+    plain, = accessory_meshes(model)
+    textured, = accessory_meshes(model, textures=True)
+    assert plain.texture is None and textured.texture is not None
+    assert Session((model,), textures=True).textures
+
+    def picture(lm):
+        from workbench.view.plugin import Layer
+
+        pl = render.make_plotter((200, 200))
+        try:
+            render.add_layer(pl, Layer("t", [lm]))
+            pl.camera_position = [(0, 0, 6), (0, 0, 0), (0, 1, 0)]
+            return render.snapshot(pl).astype(float)
+        finally:
+            pl.close()
+
+    img, flat = picture(textured), picture(plain)
+    assert img[70, 70][0] > 2 * max(img[70, 70][1:])  # the red quarter, top left
+    assert img[130, 70][2] > 2 * max(img[130, 70][:2])  # blue, bottom left
+    assert np.abs(flat[70, 70] - flat[130, 130]).max() < 3  # plain: one colour

@@ -88,6 +88,9 @@ def show(
     view: ViewOpt = View.front,
     method: MethodOpt = "workbench",
     rigid: RigidOpt = None,
+    textures: Annotated[bool, typer.Option(
+        "--textures", help="Draw the parts' texture images where the plugin draws parts "
+        "plainly (eyes, teeth); fields stay colour maps.")] = False,
 ) -> None:
     """Render any plugin's layer offscreen to a PNG."""
     from workbench.api import Workbench
@@ -102,7 +105,7 @@ def show(
     params = {k: (by_name[k].parse(v) if k in by_name else v) for k, v in given.items()}
     models = [mark_rigid(resolve_model(model, points), rigid or [])] + (
         [resolve_model(other)] if other else [])
-    wb = Workbench(*models, faps=fap_values(fap or []) or None,
+    wb = Workbench(*models, faps=fap_values(fap or []) or None, textures=textures,
                    **({} if method == "workbench" else {"method": method}))
     layer = wb.layer(plugin, **params)
     from workbench.view.render import layer_image, write_png

@@ -211,7 +211,9 @@ class LayerMesh:
 
     ``scalars`` names a point or cell array of ``dataset`` (or is ``None`` for
     a plain ``color``); ``vectors`` names a point array drawn as arrows scaled
-    by ``arrow_scale`` (model units per unit of the vector).
+    by ``arrow_scale`` (model units per unit of the vector). ``texture`` (a
+    :class:`pyvista.Texture`) is drawn on a dataset with texture coordinates, in white
+    light, in place of ``color``.
     """
 
     dataset: pv.DataSet
@@ -230,6 +232,7 @@ class LayerMesh:
     arrow_scale: float = 1.0
     viewport: int = 0
     smooth_shading: bool = True
+    texture: Any = None
 
 
 @dataclass

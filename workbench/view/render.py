@@ -500,6 +500,8 @@ def add_layer(pl: pv.Plotter, layer) -> None:
                 kw["scalar_bar_args"].update(n_labels=0)
             else:
                 kw.update(cmap=lm.cmap or "viridis", clim=lm.clim)
+        elif lm.texture is not None:
+            kw.update(texture=lm.texture, color="white")
         else:
             kw["color"] = lm.color if lm.color is not None else ROLE_COLORS["skin"]
         pl.add_mesh(lm.dataset, **kw)

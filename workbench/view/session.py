@@ -42,12 +42,17 @@ class Session:
         Keyword arguments for :func:`workbench.animation.rig.build_rig` (depth, margin...);
         ``method`` names a deformation method instead (:func:`workbench.methods.build`,
         default ``"workbench"``: today's rig), the other options then being its parameters.
+    textures
+        Whether pictures show the parts' texture images (song's ``.tga`` eyes, an OBJ's
+        ``map_Kd``) where a plugin draws a part plainly (:func:`toolkit.accessory_meshes`);
+        fields drawn as scalars are never textured.
     """
 
     models: tuple[FaceModel, ...]
     frame: FapFrame | None = None
     selected_fp: str | None = "2.2"
     rig_options: Mapping[str, Any] = field(default_factory=dict)
+    textures: bool = False
     _rigs: dict = field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self) -> None:

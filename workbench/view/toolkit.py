@@ -36,6 +36,7 @@ from workbench.view.plugin import (
     fap_request,
 )
 from workbench.view.session import Session
+from workbench.view.textures import part_texture, textured_polydata
 
 if TYPE_CHECKING:  # pragma: no cover
     import pyvista as pv
@@ -119,6 +120,7 @@ def accessory_meshes(
     model: FaceModel,
     vertices: Mapping[str, np.ndarray] | None = None,
     color: tuple[float, float, float] | None = None,
+    textures: bool = False,
 ) -> list[LayerMesh]:
     """The parts other than the skin, plain, so that the face reads as a face.
 
@@ -131,6 +133,9 @@ def accessory_meshes(
     color
         ``None``: :data:`NEUTRAL_COLORS` by role, :data:`NEUTRAL_GREY` otherwise.
         A colour: each part's own colour if it has one, else this.
+    textures
+        Draw a part's texture image (when it has one that can be read) instead of the
+        colour; plugins pass their session's :attr:`Session.textures`.
     """
     out = []
     for p in model.parts.values():
@@ -141,7 +146,11 @@ def accessory_meshes(
         else:
             c = p.color if p.color is not None else color
         V = None if vertices is None else vertices[p.name]
-        out.append(LayerMesh(part_to_polydata(p, V), color=c, show_scalar_bar=False))
+        image = part_texture(p) if textures else None
+        if image is not None:
+            out.append(LayerMesh(textured_polydata(p, V), texture=image, show_scalar_bar=False))
+        else:
+            out.append(LayerMesh(part_to_polydata(p, V), color=c, show_scalar_bar=False))
     return out
 
 
