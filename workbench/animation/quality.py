@@ -3,9 +3,10 @@
 The measure behind ``facewb pose --report``: every posed part against its own
 neutral positions, in model units.
 
-A triangle counts as flipped when its normal turned over against the neutral *after the
-part's best-fitting rotation is taken out* (:func:`best_rotation`, the Kabsch fit of the
-posed vertices to the neutral ones): a rigid turn is not a fold, and without this an
+A triangle counts as flipped when its normal turned over against the neutral; for a part
+that turned by more than :data:`TURN_TOLERANCE` (the angle of its best-fitting rotation,
+:func:`best_rotation`, the Kabsch fit of the posed vertices to the neutral ones), against
+the neutral *turned as the part turned*. A rigid turn is not a fold: without this an
 eyeball looking 148 degrees down (``interpolation_emot.fap`` asks that, 2.2 times the
 standard's range) counted 400 "flipped" triangles, and a head turned past 90 degrees all
 of the skin's.
@@ -21,11 +22,17 @@ import numpy as np
 from workbench.geometry.topology import flipped_faces_against
 from workbench.model import FaceModel
 
-__all__ = ["MOVE_TOLERANCE", "PartChange", "best_rotation", "pose_changes"]
+__all__ = ["MOVE_TOLERANCE", "TURN_TOLERANCE", "PartChange", "best_rotation", "pose_changes"]
 
 #: A vertex counts as moved when it moved farther than this fraction of the face size
 #: (rounding in the compiled pose leaves displacements of ~1e-15 model units).
 MOVE_TOLERANCE = 1e-9
+#: A part whose best-fitting rotation turns it by more than this (radians, 10 degrees) is
+#: compared with its neutral turned the same way. Below it, the neutral as it is: the fit
+#: of a deformed, unturned part is a small spurious turn that would move the verdict on
+#: triangles near 90 degrees (song, Xface beg: 0 flipped against the neutral, 2 against a
+#: 0.3-degree fit).
+TURN_TOLERANCE = float(np.radians(10.0))
 
 
 def best_rotation(V0: np.ndarray, V1: np.ndarray) -> np.ndarray:
@@ -48,8 +55,9 @@ class PartChange:
     Attributes
     ----------
     flipped_triangles
-        Triangles whose normal turned over against the neutral pose, the part's
-        best-fitting rotation taken out (a rigid turn flips nothing).
+        Triangles whose normal turned over against the neutral pose (turned by the
+        part's best-fitting rotation when that exceeds :data:`TURN_TOLERANCE`: a
+        rigid turn flips nothing).
     moved_vertices
         Vertices that moved farther than :data:`MOVE_TOLERANCE` times the face size.
     max_displacement
@@ -88,9 +96,12 @@ def pose_changes(model: FaceModel, posed: Mapping[str, np.ndarray]) -> dict[str,
         V1 = np.asarray(posed.get(name, part.vertices), np.float64)
         d = np.linalg.norm(V1 - part.vertices, axis=1)
         V0 = part.vertices
-        if d.max(initial=0.0) > tol and len(V0) >= 3:
-            V0 = V0 @ best_rotation(V0, V1).T  # turned as the part turned
         flipped = flipped_faces_against(V0, V1, part.faces)
+        if len(flipped) and len(V0) >= 3:
+            R = best_rotation(V0, V1)
+            if np.arccos(np.clip(0.5 * (np.trace(R) - 1.0), -1.0, 1.0)) > TURN_TOLERANCE:
+                # the part turned: compare with the neutral turned as it did
+                flipped = flipped_faces_against(V0 @ R.T, V1, part.faces)
         out[name] = PartChange(int(len(flipped)), int((d > tol).sum()),
                                float(d.max(initial=0.0)))
     return out
