@@ -159,6 +159,19 @@ def test_animate_to_video_and_frames(tmp_path):
     assert sorted(p.name for p in frames.iterdir()) == [f"frame_{k:05d}.png" for k in range(3)]
 
 
+def test_animate_antialias_option(tmp_path):
+    fap = _small_fap(tmp_path / "small.fap")
+    shots = {}
+    for aa in ("none", "fxaa", "msaa"):
+        res = facewb("animate", "generic-a", str(fap), "-o", str(tmp_path / aa), "--size",
+                     "160x120", "--antialias", aa)
+        assert res.returncode == 0, res.stderr
+        shots[aa] = (tmp_path / aa / "frame_00000.png").read_bytes()
+    assert len(set(shots.values())) == 3  # three different edge treatments
+    res = facewb("animate", "generic-a", str(fap), "-o", str(tmp_path / "x"), "--antialias", "ssaa")
+    assert res.returncode != 0 and "ssaa" in res.stderr and "Traceback" not in res.stderr
+
+
 def test_a_failed_frames_run_leaves_the_folder_as_it_was(tmp_path):
     """Frames go to a temporary folder first: a stream that breaks half-way (a NaN in its
     last frame) leaves the earlier run's frames untouched, and a complete shorter run

@@ -10,6 +10,8 @@ import typer
 from rich.table import Table
 
 from workbench.cli.core import (
+    Antialias,
+    AntialiasOpt,
     FapOpt,
     JsonOpt,
     MethodOpt,
@@ -137,6 +139,7 @@ def animate(
     view: ViewOpt = View.front,
     method: MethodOpt = "workbench",
     rigid: RigidOpt = None,
+    antialias: AntialiasOpt = Antialias.fxaa,
 ) -> None:
     """Play a .fap file on a model into an MP4 video or PNG frames (with a progress bar)."""
     from workbench.animation.fap import check_fps, iter_held, iter_timed
@@ -180,6 +183,7 @@ def animate(
             size=wh,
             view=view.value,
             n_frames=played,
+            antialias=antialias.value,
         )
     out.print(f"wrote {output} ({shown} frames at {rate:g} fps)")
 

@@ -90,6 +90,17 @@ MethodOpt = Annotated[
 ]
 
 
+class Antialias(str, Enum):
+    fxaa = "fxaa"
+    none = "none"
+    msaa = "msaa"
+
+
+AntialiasOpt = Annotated[Antialias, typer.Option(
+    "--antialias", help="Edges of video frames: fxaa (smoothed), none (fastest), msaa (the "
+    "stills' multisampling, slowest).")]
+
+
 class Table_(str, Enum):
     faps = "faps"
     points = "points"
