@@ -1,7 +1,7 @@
 """The compiled bookkeeping of ``influence.exclude_masked_sites`` against the numpy code it
 replaces and brute force: the threshold intervals and their sets straight from the sparse
 entries (``_intervals``) against ``threshold_intervals`` on the dense factors and a loop,
-the entry lookup (``_entry_of``) against a dense table, and the bit-mask path of the whole
+the entry lookup (``_merge_rows``) against a dense table, and the bit-mask path of the whole
 step against its dense path (the one pools of 63 sites or more take)."""
 
 from __future__ import annotations
@@ -31,17 +31,25 @@ def test_intervals_and_present_sets_against_the_dense_rule(seed):
     assert np.array_equal(present, want)
 
 
-def test_entry_of_against_a_dense_table():
+def test_merge_rows_against_a_dense_table():
     rng = np.random.default_rng(3)
     A = sp.random(40, 30, density=0.2, random_state=4, format="csc")
     A.sort_indices()
     pos = -np.ones(A.shape, np.int64)
     cols = np.repeat(np.arange(A.shape[1]), np.diff(A.indptr))
     pos[A.indices, cols] = np.arange(A.nnz)
-    r = rng.integers(0, A.shape[0], 500)
-    c = rng.integers(0, A.shape[1], 500)
-    got = steps._entry_of(A.indptr.astype(np.int64), A.indices.astype(np.int64), c, r)
-    assert np.array_equal(got, pos[r, c])
+    by_row = sp.csc_matrix((np.arange(A.nnz, dtype=float), A.indices, A.indptr),
+                           shape=A.shape).tocsr()
+    by_row.sort_indices()
+    G = sp.random(70, 30, density=0.3, random_state=5, format="csr")  # rows: some vertex
+    G.sort_indices()
+    vertex = rng.integers(0, A.shape[0], G.shape[0])
+    got = steps._merge_rows(by_row.indptr.astype(np.int64), by_row.indices.astype(np.int64),
+                            by_row.data.astype(np.int64), G.indptr.astype(np.int64),
+                            G.indices.astype(np.int64), vertex.astype(np.int64))
+    g_row = np.repeat(np.arange(G.shape[0]), np.diff(G.indptr))
+    assert np.array_equal(got, pos[vertex[g_row], G.indices])
+    assert (got >= 0).any() and (got < 0).any()
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])

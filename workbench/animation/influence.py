@@ -531,7 +531,7 @@ def exclude_masked_sites(S: sp.csc_matrix, factors: np.ndarray, moving: np.ndarr
         w = sib * factors[a_:b_]
         kept = w > 0
         lost[idx] += sib
-        np.subtract.at(lost, idx[kept], w[kept])
+        lost[idx[kept]] -= w[kept]  # a column's rows are distinct
         f_all[a_:b_][kept] = np.minimum(w[kept] / sib[kept], 1.0)
         # Only sites holding a real share somewhere leave diagrams: a site with a
         # sliver of weight changes little, and each distinct set costs a Sibson pass.
@@ -574,13 +574,21 @@ def exclude_masked_sites(S: sp.csc_matrix, factors: np.ndarray, moving: np.ndarr
         keys, subset = np.unique(np.packbits(gone, axis=1), axis=0, return_inverse=True)
         left_out = [pool[np.unpackbits(k, count=len(pool)).astype(bool)] for k in keys]
     r = rows[member]
-    Sg = sibson_coordinates_without(sites, V[r], left_out, subset.ravel()).tocoo()
-    qr, c = r[Sg.row], Sg.col.astype(np.int64)
+    Sg = sibson_coordinates_without(sites, V[r], left_out, subset.ravel())
+    Sg.sort_indices()
+    g_row = np.repeat(np.arange(Sg.shape[0]), np.diff(Sg.indptr))
+    qr, c = r[g_row], Sg.indices.astype(np.int64)
     # The natural-neighbour region stays that of the full diagram (a site that only
-    # becomes a neighbour once others are removed gains no weight).
-    at = _entry_of(S.indptr.astype(np.int64), rows_of.astype(np.int64), c, qr.astype(np.int64))
+    # becomes a neighbour once others are removed gains no weight). Each entry's place
+    # in S: S's rows (a CSR copy holding the CSC positions) merged with Sg's.
+    by_row = sp.csc_matrix((np.arange(S.nnz, dtype=np.float64), rows_of, S.indptr),
+                           shape=S.shape).tocsr()
+    by_row.sort_indices()
+    at = _merge_rows(by_row.indptr.astype(np.int64), by_row.indices.astype(np.int64),
+                     by_row.data.astype(np.int64), Sg.indptr.astype(np.int64),
+                     c, r.astype(np.int64))
     inside = at >= 0
-    d = (a[qr] * (t1 - t0)[Sg.row] * Sg.data)[inside]
+    d = (a[qr] * (t1 - t0)[g_row] * Sg.data)[inside]
     at, c = at[inside], c[inside]
     pooled = np.isin(c, pool)
     scale = np.ones(n)
@@ -637,20 +645,20 @@ def _intervals(er, ej, ef, n_rows):  # pragma: no cover - compiled
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _entry_of(indptr, indices, cols, rows):  # pragma: no cover - compiled
-    """Position of entry (rows[i], cols[i]) in a CSC matrix with sorted indices, -1 where
-    it is not stored (binary search in the column)."""
-    out = np.empty(cols.shape[0], np.int64)
-    for i in range(cols.shape[0]):
-        lo = indptr[cols[i]]
-        hi = indptr[cols[i] + 1]
-        while lo < hi:
-            mid = (lo + hi) // 2
-            if indices[mid] < rows[i]:
-                lo = mid + 1
-            else:
-                hi = mid
-        out[i] = lo if lo < indptr[cols[i] + 1] and indices[lo] == rows[i] else -1
+def _merge_rows(indptr, indices, pos, g_indptr, g_cols, g_vertex):  # pragma: no cover
+    """Position in S of each entry of Sg, -1 where S has none: row i of Sg (sorted columns
+    ``g_cols[g_indptr[i]:g_indptr[i+1]]``) is vertex ``g_vertex[i]``, merged with that row of
+    S (``indices``/``pos``: a CSR copy of S, sorted, holding S's CSC positions)."""
+    out = np.full(g_cols.shape[0], -1, np.int64)
+    for i in range(g_indptr.shape[0] - 1):
+        v = g_vertex[i]
+        k = indptr[v]
+        end = indptr[v + 1]
+        for e in range(g_indptr[i], g_indptr[i + 1]):
+            while k < end and indices[k] < g_cols[e]:
+                k += 1
+            if k < end and indices[k] == g_cols[e]:
+                out[e] = pos[k]
     return out
 
 
@@ -769,7 +777,7 @@ def skin_operator(S: sp.csc_matrix, coords: np.ndarray, weights: np.ndarray, sit
     rows_of = S.indices
     total = np.bincount(rows_of[col >= k], coords[col >= k], minlength=n)
     fp = (col < k) & (weights > 0)
-    np.add.at(total, rows_of[fp], weights[fp])
+    total += np.bincount(rows_of[fp], weights[fp], minlength=n)
     denom = np.maximum(total, RENORMALISE_FLOOR)
     r_, c_, d_ = [], [], []
     for s, owners in enumerate(sites.owners):
