@@ -67,6 +67,26 @@ def goto_workbench(page, url: str) -> None:
     poll(page, admitted, "the workbench to be free (the previous browser to disconnect)")
 
 
+def record_errors(page) -> list[str]:
+    """Start recording what a page must not produce: console errors, uncaught exceptions and
+    HTTP errors; returns the list it fills. The "in use" refusal (503) while the previous
+    test's browser still counts as connected is not counted (goto_workbench tries again)."""
+    errors: list[str] = []
+
+    def console(m) -> None:
+        if m.type == "error" and "status of 503" not in m.text:
+            errors.append(m.text)
+
+    def response(r) -> None:
+        if r.status >= 400 and r.status != 503:
+            errors.append(f"{r.status} {r.request.method} {r.url}")
+
+    page.on("console", console)
+    page.on("pageerror", lambda e: errors.append(f"uncaught: {e}"))
+    page.on("response", response)
+    return errors
+
+
 def wait_for_picture(page) -> np.ndarray:
     """Wait until the view shows a rendered face (not the white loading canvas), at the
     view's size, settled; returns it."""

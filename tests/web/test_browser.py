@@ -19,6 +19,7 @@ from browsing import (
     docs_screenshot,
     goto_workbench,
     image_difference,
+    record_errors,
     show_posed_model,
     view_image,
     wait_for_change,
@@ -233,3 +234,25 @@ def test_a_second_browser_is_refused_while_the_first_keeps_working(browser, serv
         assert second.locator("#fap-panels .v-expansion-panel").count() == 10
     finally:
         other.close()
+
+
+def test_a_page_load_and_a_select_menu_log_no_errors(browser, server_url):
+    """Issue 18 item 10: no console error on a page load (no "ResizeObserver loop", which a
+    select menu as wide as the page set off, and no 405 for the trame client's launcher
+    request), nor when the plugin menu opens and a plugin is chosen."""
+    context = browser.new_context(viewport={"width": 1280, "height": 800})
+    try:
+        pg = context.new_page()
+        pg.set_default_timeout(PAGE_TIMEOUT_MS)
+        errors = record_errors(pg)
+        goto_workbench(pg, server_url)
+        wait_for_picture(pg)
+        assert not errors, errors
+        before = show_posed_model(pg)
+        choose(pg, "plugin-select", "(sibson-weights)")
+        after = wait_for_change(pg, before, min_fraction=0.05)
+        choose(pg, "plugin-select", "posed model")
+        wait_for_change(pg, after)
+        assert not errors, errors
+    finally:
+        context.close()

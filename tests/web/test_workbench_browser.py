@@ -20,6 +20,7 @@ from browsing import (
     docs_screenshot,
     goto_workbench,
     image_difference,
+    record_errors,
     view_image,
     wait_for_change,
     wait_for_picture,
@@ -212,19 +213,18 @@ def test_side_panels_collapse_and_the_view_widens(page):
         arg=width)
 
 
-
-def test_a_page_load_logs_no_405_and_no_resize_loop(browser, server_url, page):
-    """Issue 18 item 10: the trame client's launcher request is answered (no 405) and no
-    "ResizeObserver loop" errors; checked on a second page after the module's one left."""
+def test_a_page_load_logs_no_errors(browser, server_url, page):
+    """Issue 18 item 10: no console error on a page load (the trame client's launcher request
+    is answered: no 405; no "ResizeObserver loop"); checked at 800x600 on a second page after
+    the module's one left (test_browser.py checks 1280x800 and a select menu)."""
     page.context.close()
     context = browser.new_context(viewport={"width": 800, "height": 600})
     try:
         pg = context.new_page()
         pg.set_default_timeout(PAGE_TIMEOUT_MS)
-        messages = []
-        pg.on("console", lambda m: messages.append(f"{m.type}: {m.text}"))
+        errors = record_errors(pg)
         goto_workbench(pg, server_url)
         wait_for_picture(pg)
-        assert not [m for m in messages if "405" in m or "ResizeObserver" in m], messages
+        assert not errors, errors
     finally:
         context.close()

@@ -52,6 +52,16 @@ __all__ = ["WorkbenchApp", "fap_controls", "make_app", "serve"]
 LEFT_WIDTH = 340
 RIGHT_WIDTH = 320
 
+#: Vuetify defaults of the page. A select's menu takes the width of its longest item (the
+#: plugin list's descriptions): as wide as the page, it was clamped to the window, its
+#: list's scroll bar changed its width, and the list's resize observers went round a loop
+#: (Chromium's "ResizeObserver loop completed with undelivered notifications" on the
+#: console); a menu narrower than the window keeps one width.
+VUETIFY_CONFIG = {"defaults": {
+    "VSelect": {"menuProps": {"maxWidth": 560}},
+    "VAutocomplete": {"menuProps": {"maxWidth": 560}},
+}}
+
 
 class WorkbenchApp:
     """The web workbench page (not started): panels round a 3D view over one workspace.
@@ -284,7 +294,7 @@ class WorkbenchApp:
         from trame.widgets import html
         from trame.widgets import vuetify3 as v3
 
-        with VAppLayout(self.server, full_height=True):
+        with VAppLayout(self.server, full_height=True, vuetify_config=VUETIFY_CONFIG):
             with v3.VAppBar(density="compact", elevation=1):
                 v3.VAppBarNavIcon(click=f"{keys.LEFT_OPEN} = !{keys.LEFT_OPEN}",
                                   id="left-toggle")
