@@ -7,9 +7,12 @@ height field with a slit mouth, eye holes, eyeballs, teeth and tongue) generated
 the library's visemes and expressions with some low-level FAPs and head and eye
 rotations on top.
 
-Build: ``build_rig`` from scratch (rig cache off, best of 2) and from the rig cache
+Build: ``build_rig`` from scratch (rig cache off, best of 3) and from the rig cache
 (a temporary cache folder), next to the floor measured in the same run — one
-``sibson_coordinates`` call on all skin vertices with all the rig's sites — as a ratio.
+``sibson_coordinates`` call on all skin vertices with all the rig's sites — as a ratio,
+in wall-clock time and in process CPU time (all threads; steadier on a shared machine),
+with the load average and the kernel threads the build used (one when the load says the
+other core is busy, see ``workbench.geometry.sibson.kernel_threads``).
 Goal (idle 2-core machine): generic-b <= 0.3 s, the 96k-vertex face (0.45 mm) <= 1 s.
 
 Per frame it times, in the same run:
@@ -26,7 +29,7 @@ and prints milliseconds and the ratios baseline / rig. Goal: <= 0.3 ms per frame
 next, as in playback; the best of five passes over the frames counts. The load
 average is printed before and after: the machine is shared.
 
-    python benchmarks/bench_rig.py [--frames 200] [--sizes 1.0 0.45]
+    python benchmarks/bench_rig.py [--frames 200] [--sizes 1.0 0.45] [--build-only]
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ import argparse
 import os
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -47,7 +51,7 @@ from timing import best_of  # noqa: E402
 
 from workbench.animation.fap import ExpressionParam, VisemeParam, frame_from_values, iter_held  # noqa: E402
 from workbench.animation.rig import build_rig  # noqa: E402
-from workbench.geometry.sibson import sibson_coordinates  # noqa: E402
+from workbench.geometry.sibson import kernel_threads, sibson_coordinates  # noqa: E402
 
 
 def frames(n: int, seed: int = 0):
@@ -72,11 +76,37 @@ def play(fn, items) -> None:
         fn(x)
 
 
-def bench(model, held, label: str) -> None:
+def wall_and_cpu(fn, repeat: int) -> tuple[float, float]:
+    """Best wall-clock and best process CPU time (all threads) of ``repeat`` runs, seconds:
+    on a loaded machine the CPU time says what the work costs, the wall time what a user
+    waits."""
+    wall, cpu = [], []
+    for _ in range(repeat):
+        t, c = time.perf_counter(), time.process_time()
+        fn()
+        wall.append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c)
+    return min(wall), min(cpu)
+
+
+def bench(model, held, label: str, build_only: bool = False) -> None:
     os.environ["FACEWB_CACHE"] = "off"
     rig = build_rig(model)
-    build = best_of(lambda: build_rig(model), repeat=2)
-    floor = best_of(lambda: sibson_coordinates(rig.sites, model.skin.vertices), repeat=3)
+    load = os.getloadavg()[0]
+    threads = kernel_threads()
+    build, build_cpu = wall_and_cpu(lambda: build_rig(model), repeat=3)
+    floor, floor_cpu = wall_and_cpu(lambda: sibson_coordinates(rig.sites, model.skin.vertices),
+                                    repeat=3)
+    if build_only:
+        print(f"\n{label}: {model.skin.n_vertices} skin vertices (load {load:.2f}, "
+              f"{threads} kernel threads)")
+        print(f"  build_rig (no cache)           {build:8.3f} s   "
+              f"ratio {build / floor:5.1f}x the floor; cpu {build_cpu:.3f} s, "
+              f"{build_cpu / floor_cpu:.1f}x")
+        print(f"  floor: one sibson_coordinates  {floor:8.3f} s   ({len(rig.sites)} sites); "
+              f"cpu {floor_cpu:.3f} s")
+        print(f"  load average now               {os.getloadavg()[0]:8.2f}")
+        return
     with tempfile.TemporaryDirectory() as tmp:
         os.environ.update(FACEWB_CACHE="on", FACEWB_CACHE_DIR=tmp)
         build_rig(model)  # writes the entry
@@ -106,11 +136,13 @@ def bench(model, held, label: str) -> None:
 
     total = sum(p.n_vertices for p in model.parts.values())
     print(f"\n{label}: {n} skin vertices ({total} in all parts), "
-          f"W nnz {rig.W.nnz} ({rig.W.nnz / n:.1f} per vertex)")
+          f"W nnz {rig.W.nnz} ({rig.W.nnz / n:.1f} per vertex); load {load:.2f} at the "
+          f"build, {threads} kernel threads")
     print(f"  build_rig (no cache)           {build:8.3f} s   "
-          f"ratio {build / floor:5.1f}x the floor")
+          f"ratio {build / floor:5.1f}x the floor; cpu {build_cpu:.3f} s, "
+          f"{build_cpu / floor_cpu:.1f}x")
     print(f"  floor: one sibson_coordinates  {floor:8.3f} s   "
-          f"({len(rig.sites)} sites, {n} queries)")
+          f"({len(rig.sites)} sites, {n} queries); cpu {floor_cpu:.3f} s")
     print(f"  build_rig from the rig cache   {cached:8.3f} s")
     print(f"  pose(motion)   per frame       {1e3 * t_motion:8.3f} ms  "
           f"ratio dense/pose {t_dense / t_motion:5.1f}x, loop/pose {t_naive / t_motion:5.0f}x")
@@ -127,6 +159,8 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=200)
     ap.add_argument("--sizes", type=float, nargs="+", default=[1.0, 0.45],
                     help="grid spacings of the synthetic face in mm")
+    ap.add_argument("--build-only", action="store_true",
+                    help="time the rig builds (and their floor) only, no frames")
     args = ap.parse_args()
     print("load average (1, 5, 15 min): {:.2f} {:.2f} {:.2f}".format(*os.getloadavg()))
     held = frames(args.frames)
@@ -136,11 +170,11 @@ def main() -> None:
         from workbench.datasets import resolve_model
 
         for name in ("generic-a", "generic-b"):
-            bench(resolve_model(name), held, name)
+            bench(resolve_model(name), held, name, args.build_only)
     except ImportError as exc:  # the datasets are optional for this script
         print(f"generic faces skipped: {exc}")
     for h in args.sizes:
-        bench(slit_face(h, "alt"), held, f"slit face at {h} mm")
+        bench(slit_face(h, "alt"), held, f"slit face at {h} mm", args.build_only)
     print("\nload average (1, 5, 15 min): {:.2f} {:.2f} {:.2f}".format(*os.getloadavg()))
 
 
