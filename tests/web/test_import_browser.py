@@ -115,6 +115,15 @@ def test_song_then_mediapipe_imports_without_the_songs_points(page):
         _import(page, [song / "song.WRL", *sorted(song.glob("*.tga"))], song / "song.fdp")
         page.locator(".v-select:has(#model-select)", has_text="song.WRL").wait_for()
         _no_error(page)
+        if not reload:  # song is drawn with its texture images, a switch turns them off
+            switch = page.locator("#textures-switch")
+            assert switch.is_checked()
+            textured = wait_for_picture(page)
+            docs_screenshot(page, "textures")
+            switch.uncheck()
+            plain = wait_for_change(page, textured, min_fraction=0.05)
+            switch.check()
+            wait_for_change(page, plain, min_fraction=0.05)
         if reload:
             page.reload()
             wait_for_picture(page)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -266,3 +268,62 @@ def test_a_new_plotter_keeps_the_size_the_page_gave_the_window():
         assert tuple(w.plotter.window_size) == (400, 300)
     finally:
         w.close()
+
+
+def _textured_actors(pl) -> int:
+    return sum(a.GetTexture() is not None for a in pl.renderer.actors.values()
+               if hasattr(a, "GetTexture"))
+
+
+def test_song_shows_its_textures_and_poses_through_the_split_meshes(third_party):
+    """Issue 18: textures in the web view (on by default for a textured model). A textured
+    part's mesh is split at its seams: a pose moves each point to its vertex's position."""
+    from workbench.view.render import snapshot
+    from workbench.view.textures import VERTEX_INDEX
+
+    song = third_party("crystal_ttvs", "song.WRL")
+    w = Workspace(str(song), size=(200, 200))
+    try:
+        assert w.has_textures and w.textures_shown
+        w.build_rig()
+        w.draw()
+        split = {n: m for n, m in w._meshes.items() if VERTEX_INDEX in m.field_data}
+        textured_parts = {n for n, p in w.model.parts.items() if p.textured}
+        assert set(split) == textured_parts and _textured_actors(w.plotter) >= len(split)
+        textured = snapshot(w.plotter)
+        w.set_faps({3: 800.0})  # open_jaw: the quick path moves the meshes in place
+        assert w.draw() is False
+        posed = w._pose()
+        moved = False
+        for name, mesh in split.items():
+            vid = np.asarray(mesh.field_data[VERTEX_INDEX])
+            np.testing.assert_array_equal(mesh.points, posed[name][vid])
+            moved |= not np.allclose(posed[name], w.model.parts[name].vertices)
+        assert moved  # the jaw moved a textured part
+        w.reset_faps()
+        w.set_textures(False)  # the parts' colours: a new plotter, no split meshes
+        assert w.draw() is True
+        assert _textured_actors(w.plotter) == 0
+        assert not any(VERTEX_INDEX in m.field_data for m in w._meshes.values())
+        plain = snapshot(w.plotter)
+        assert np.abs(plain.astype(int) - textured.astype(int)).max(axis=2).mean() > 5
+    finally:
+        w.close()
+
+
+def test_an_imported_models_textures_outlive_the_upload(third_party, tmp_path):
+    """The texture images of an upload stay readable after the import (they are drawn later,
+    from the import's own folder, which the workspace removes when it closes)."""
+    song = third_party("crystal_ttvs", "song.WRL")
+    files = {p.name: p.read_bytes() for p in [song, *song.parent.glob("*.tga")]}
+    w = Workspace("generic-a", size=(160, 160))
+    try:
+        assert not w.has_textures
+        w.import_model(files, ("song.fdp", song.with_name("song.fdp").read_bytes()))
+        paths = {p.texture for p in w.model.parts.values() if p.textured}
+        assert paths and all(Path(t).is_file() for t in paths)
+        w.draw()
+        assert _textured_actors(w.plotter) >= 1
+    finally:
+        w.close()
+    assert not any(Path(t).exists() for t in paths)

@@ -33,6 +33,9 @@ POINTS_UPLOAD = "points_upload"
 #: The Import button's request: the files it imports (see ModelPanel.on_import)
 IMPORT_REQUEST = "import_request"
 CLEANUP = "cleanup"
+#: Draw the texture images (the switch shows for a model that has some)
+TEXTURES = "textures"
+HAS_TEXTURES = "has_textures"
 
 # -- plugins -----------------------------------------------------------------
 PLUGIN = "plugin"

@@ -13,6 +13,7 @@ change, in the rows and notes the page's import card shows.
 from __future__ import annotations
 
 import os
+import shutil
 import tempfile
 import warnings
 from collections.abc import Callable, Mapping
@@ -112,7 +113,8 @@ def read_uploaded_file(name: str, data: bytes, reader: Callable[[Path], T],
 
 
 def read_upload(
-    files: Mapping[str, bytes], points: tuple[str, bytes] | None = None
+    files: Mapping[str, bytes], points: tuple[str, bytes] | None = None,
+    keep: Path | None = None,
 ) -> Upload:
     """Read a model from uploaded files.
 
@@ -126,6 +128,11 @@ def read_upload(
     points
         Optional ``(name, bytes)`` of a feature-point file (``.fp.json``,
         Xface ``.fdp``); it wins over one among ``files``.
+    keep
+        A folder that outlives the call: a model with texture images is read in a
+        new folder inside it, which stays (its parts' ``texture`` paths point there;
+        the images are read when drawn). Without it, or for a model without textures,
+        the files are removed once read.
 
     Returns
     -------
@@ -160,8 +167,9 @@ def read_upload(
     for n, b in named.items():
         if not b:
             raise WorkbenchError(f"{n}: the uploaded file is empty")
-    with tempfile.TemporaryDirectory(prefix="facewb-model-") as tmp_name:
-        tmp = Path(tmp_name)
+    tmp = Path(tempfile.mkdtemp(prefix="facewb-model-", dir=keep))
+    kept = False
+    try:
         for n, b in named.items():
             (tmp / n).write_bytes(b)
         with warnings.catch_warnings(record=True) as caught:
@@ -180,6 +188,10 @@ def read_upload(
             found = points_file_for(tmp / mesh)
             pts_name = found.name if found is not None else None
         notes = tuple(str(w.message).replace(str(tmp) + os.sep, "") for w in caught)
+        kept = keep is not None and any(p.textured for p in model.parts.values())
+    finally:
+        if not kept:
+            shutil.rmtree(tmp, ignore_errors=True)
     prov = model.provenance
     source = mesh if pts_name is None else f"{mesh} + {pts_name}"
     model = model.replace(provenance=Provenance(f"upload: {source}", prov.format, prov.notes))

@@ -44,6 +44,7 @@ from workbench.view.render import (
     write_png,
 )
 from workbench.view.session import Session
+from workbench.view.textures import set_part_points
 
 #: Largest ``.fap`` upload accepted (bytes); the page holds the whole file.
 MAX_UPLOAD_BYTES = 50_000_000
@@ -150,7 +151,8 @@ class Workspace:
         self._view_key: tuple | None = None
         self._view_spec: str | None = None
         self._label_actors: list[str] = []  # the selection mark of the current plotter
-        self._label_actors: list[str] = []
+        self.textures = True  # draw the texture images of textured parts
+        self._uploads: Path | None = None
 
     # -- models ------------------------------------------------------------
     @property
@@ -230,7 +232,11 @@ class Workspace:
         """
         from workbench.prepare.cleanup import clean
 
-        upload = read_upload(files, points)
+        if self._uploads is None:  # the texture images of imported models stay here
+            import tempfile
+
+            self._uploads = Path(tempfile.mkdtemp(prefix="facewb-uploads-"))
+        upload = read_upload(files, points, keep=self._uploads)
         cleaned, report = clean(upload.model)
         spec = self.add_model(upload.mesh_name, upload.model)
         self.cleanups[spec] = Cleanup(
@@ -616,6 +622,21 @@ class Workspace:
                 "faps": ", ".join(moving) or "none"}
 
     # -- picture -----------------------------------------------------------
+    @property
+    def has_textures(self) -> bool:
+        """Whether a part of the primary model has a texture image."""
+        return any(p.textured for p in self.model.parts.values())
+
+    @property
+    def textures_shown(self) -> bool:
+        """Whether the posed model is drawn with its texture images (:attr:`textures`, for a
+        model that has some)."""
+        return self.textures and self.has_textures
+
+    def set_textures(self, on: bool) -> None:
+        """Draw the texture images of textured parts (on by default) or the parts' colours."""
+        self.textures = bool(on)
+
     def draw(self):
         """Bring :attr:`plotter` up to date; returns ``True`` when it is a new plotter.
 
@@ -627,11 +648,13 @@ class Workspace:
         # without its rig the model shows at rest and no plugin runs (it would build the rig
         # here, on the page's thread): the page draws again when the rig is ready
         plugin = None if self.rig_building else self.plugin
-        key = (id(self.model), plugin is None, self.layer.n_viewports if self.layer else 1)
+        textures = self.textures_shown
+        key = (id(self.model), plugin is None, self.layer.n_viewports if self.layer else 1,
+               textures)
         if plugin is None and self._meshes is not None and key == self._view_key:
             posed = self._pose()
             for name, mesh in self._meshes.items():
-                mesh.points = posed[name]
+                set_part_points(mesh, posed[name])  # a textured part is split at its seams
             self._label_selection(self.plotter)  # it may be another point, or moved
             self.plotter.render()
             return False
@@ -642,7 +665,7 @@ class Workspace:
         size = tuple(old.window_size) if old is not None else self.size
         if plugin is None:
             pl = make_plotter(size)
-            self._meshes = add_model(pl, self.model, vertices=self._pose())
+            self._meshes = add_model(pl, self.model, vertices=self._pose(), textures=textures)
             set_view(pl, self.model, "front")
             self.layer = None
         else:
@@ -652,7 +675,8 @@ class Workspace:
             self.layer = layer
         # no multisampling: most of an offscreen frame's cost on Mesa (docs/web.md)
         pl.render_window.SetMultiSamples(0)
-        key = (id(self.model), self.layer is None, self.layer.n_viewports if self.layer else 1)
+        key = (id(self.model), self.layer is None, self.layer.n_viewports if self.layer else 1,
+               textures)
         # the same model, or an edit of it (a moved point, a clean-up): keep the camera
         if old is not None and self.model_spec == self._view_spec:
             pl.camera_position = old.camera_position  # keep what the user turned to
@@ -777,3 +801,8 @@ class Workspace:
         if self.plotter is not None:
             self.plotter.close()
             self.plotter = None
+        if self._uploads is not None:
+            import shutil
+
+            shutil.rmtree(self._uploads, ignore_errors=True)
+            self._uploads = None

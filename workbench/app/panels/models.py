@@ -33,7 +33,10 @@ class ModelPanel(Panel):
         s[keys.POINTS_UPLOAD] = None
         s[keys.CLEANUP] = None
         s[keys.IMPORT_REQUEST] = None
+        s[keys.TEXTURES] = ws.textures
+        s[keys.HAS_TEXTURES] = ws.has_textures
         s.change(keys.MODEL)(self.on_model)
+        s.change(keys.TEXTURES)(self.on_textures)
         s.change(keys.IMPORT_REQUEST, keys.MESH_UPLOAD, keys.POINTS_UPLOAD)(self.on_import)
         s.change(keys.SECOND_MODEL)(self.on_second)
         self.ctrl.import_model = self.import_model
@@ -66,6 +69,12 @@ class ModelPanel(Panel):
             self.state[keys.SECOND_MODEL] = self.ws.second_spec
             return
         self.app.push()
+
+    def on_textures(self, **_) -> None:
+        on = bool(self.state[keys.TEXTURES])
+        if on != self.ws.textures:
+            self.ws.set_textures(on)
+            self.app.push()
 
     def on_import(self, **_) -> None:
         """The Import button was pressed: import once the server has the files it names.
@@ -117,6 +126,7 @@ class ModelPanel(Panel):
         ws, s = self.ws, self.state
         s[keys.MODEL] = ws.model_spec
         s[keys.MODEL_ITEMS] = ws.model_choices()
+        s[keys.HAS_TEXTURES] = ws.has_textures
         c = ws.cleanup
         s[keys.CLEANUP] = None if c is None else {**c.summary.as_dict(),
                                                   "warnings": list(c.warnings)}
@@ -131,6 +141,9 @@ class ModelPanel(Panel):
         v3.VSelect(label="Second model (comparison plugins)",
                    v_model=(keys.SECOND_MODEL,), items=(keys.MODEL_ITEMS,), clearable=True,
                    density="compact", id="second-model-select")
+        v3.VSwitch(v_if=keys.HAS_TEXTURES, v_model=(keys.TEXTURES,),
+                   label="Textures (the model's images)", color="primary",
+                   density="compact", hide_details=True, id="textures-switch")
         html.Div("Import a model", classes="text-subtitle-1 mt-2")
         v3.VFileInput(label="Mesh (.wrl .obj .ply .stl .wfm) and files it uses",
                       v_model=(keys.MESH_UPLOAD,), multiple=True, density="compact",
