@@ -4,6 +4,8 @@
   (``close_t_l_eyelid`` = 512), close-up on the eye, before the fix (the rig without the
   eye corners song.fdp lacks) and after it (corners derived from the eye openings, lashes
   carried by the skin), flipped triangles in red.
+- ``docs/img/heads-lids-shut.png``: the same lid fully shut (``close_t_l_eyelid`` = 1024),
+  before the lid weights' correction (``workbench.animation.lids``) and after it.
 - ``docs/img/heads-textured.png``: song untextured and textured, neutral and smiling.
 
 Needs ``../shared`` (song is third-party and never copied into the repository).
@@ -44,16 +46,18 @@ def _eye_camera(pl: pv.Plotter, model) -> None:
 
 def lid_figure(model) -> Path:
     """Before / after pictures of the lid fix on song."""
+    # the rig as it was: no corners, lashes left behind, no lid weights' correction (the
+    # patches must hold while posing too: Rig.pose looks these up when it runs)
     with mock.patch.object(rig_module, "with_eye_corners", lambda m: m), \
-            mock.patch.object(rig_module, "carry_followers", lambda m, out, h: out):
-        before = rig_module.build_rig(model)  # the rig as it was: no corners, lashes left
-    after = rig_module.build_rig(model)
+            mock.patch.object(rig_module, "carry_followers", lambda m, out, h: out), \
+            mock.patch.object(rig_module, "correct_lids", lambda r, out, d, h=None: out):
+        before = rig_module.build_rig(model).pose(LID)
+    after = rig_module.build_rig(model).pose(LID)
     pl = render.make_plotter((1200, 560), shape=(1, 2))
     try:
-        for c, (title, rig) in enumerate((("before: no eye corners, lashes stay", before),
-                                          ("after: corners from the eye opening", after))):
+        for c, (title, posed) in enumerate((("before: no eye corners, lashes stay", before),
+                                            ("after: corners from the eye opening", after))):
             pl.subplot(0, c)
-            posed = rig.pose(LID)
             render.add_model(pl, model, vertices=posed, textures=True)
             skin = model.skin
             flipped = flipped_faces_against(skin.vertices, posed[skin.name], skin.faces)
@@ -66,6 +70,35 @@ def lid_figure(model) -> Path:
                         position="upper_left", font_size=10, color="black")
             _eye_camera(pl, model)
         return render.write_png(render.snapshot(pl), HERE / "img" / "heads-lids.png")
+    finally:
+        pl.close()
+
+
+def shut_lid_figure(model) -> Path:
+    """Before / after pictures of the fully shut lid on song (the lid weights' correction)."""
+    shut = {"close_t_l_eyelid": 1024}
+    rig = rig_module.build_rig(model)
+    with mock.patch.object(rig_module, "correct_lids", lambda r, out, d, h=None: out):
+        before = rig.pose(shut)
+    after = rig.pose(shut)
+    pl = render.make_plotter((1200, 560), shape=(1, 2))
+    try:
+        for c, (title, posed) in enumerate((("before: the rig's lid weights", before),
+                                            ("after: lid weights kept monotone", after))):
+            pl.subplot(0, c)
+            render.add_model(pl, model, vertices=posed, textures=True)
+            for name in (model.skin.name, *LASHES):
+                part = model.parts[name]
+                flipped = flipped_faces_against(part.vertices, posed[name], part.faces)
+                if len(flipped):
+                    cells = np.hstack([np.full((len(flipped), 1), 3), part.faces[flipped]])
+                    bad = pv.PolyData(posed[name] + 0.0, cells.ravel())
+                    pl.add_mesh(bad, color="red", show_edges=True, line_width=1.5)
+            n = sum(ch.flipped_triangles for ch in pose_changes(model, posed).values())
+            pl.add_text(f"{title}\nsong, close_t_l_eyelid = 1024: {n} flipped triangles",
+                        position="upper_left", font_size=10, color="black")
+            _eye_camera(pl, model)
+        return render.write_png(render.snapshot(pl), HERE / "img" / "heads-lids-shut.png")
     finally:
         pl.close()
 
@@ -95,7 +128,7 @@ def main() -> int:
         print(f"needs {THIRD} (absent)", file=sys.stderr)
         return 1
     song = load_model(THIRD / "crystal_ttvs" / "song.WRL", THIRD / "crystal_ttvs" / "song.fdp")
-    for path in (lid_figure(song), texture_figure(song)):
+    for path in (lid_figure(song), shut_lid_figure(song), texture_figure(song)):
         print(f"wrote {path}")
     return 0
 
