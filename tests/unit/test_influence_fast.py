@@ -60,3 +60,33 @@ def test_bit_masks_and_dense_sets_give_the_same_exclusion(seed, monkeypatch):
     slow = exclude(S, f, site_moves, sites, V)
     for a, b in zip(fast, slow, strict=True):
         np.testing.assert_allclose(a, b, rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("metric", ["length", "hops"])
+def test_distances_of_the_needed_sites_only_change_nothing(metric):
+    """The sites :func:`distance_rows` leaves out (fixed, bounding no cell) are read by no
+    later step: the cell rule and the border factors are the same without their rows."""
+    from slit_face import slit_face
+
+    from workbench.animation.motion import kinematics
+    from workbench.animation.rig import moving_points
+
+    m = slit_face(4.0, "alt", name="rows")
+    kin = kinematics(m)
+    moves = moving_points(kin)
+    sites = steps.skin_sites(m, kin, 0.25, [])
+    S = steps.natural_neighbours(sites, m.skin.vertices)
+    need = steps.distance_rows(sites, kin, moves)
+    assert need.any() and not need.all()
+    V, F = m.skin.vertices, m.skin.faces
+    args = (V, F, sites.vertex, 30.0, 4.0, metric, m.size)
+    full = steps.surface_distances(*args)
+    part = steps.surface_distances(*args, need)
+    assert np.array_equal(part.h[need], full.h[need]) and np.isinf(part.h[~need]).all()
+    a, b = steps.cell_rule(full, sites, kin, moves), steps.cell_rule(part, sites, kin, moves)
+    mv = a.moves
+    assert np.array_equal(a.spans[mv], b.spans[mv])
+    for x in ("rival1", "rival2", "nearest"):
+        assert np.array_equal(getattr(a, x), getattr(b, x))
+    np.testing.assert_array_equal(steps.border_factors(S, full, a, "smooth"),
+                                  steps.border_factors(S, part, b, "smooth"))

@@ -3,7 +3,8 @@
 :func:`workbench.animation.rig.build_rig` calls them in this order:
 
 1. :func:`skin_sites` — sites and cage: the Sibson sites of the skin;
-2. :func:`surface_distances` — the edge-depth region: distances over the mesh's edges;
+2. :func:`surface_distances` — the edge-depth region: distances over the mesh's edges
+   (from the sites :func:`distance_rows` names);
 3. :func:`natural_neighbours` — the natural-neighbour region: Sibson coordinates of the skin;
 4. :func:`cell_rule` — each point's topological cell, its depth, margin and taper;
 5. :func:`border_factors` — the smooth factors that bring a weight to zero at the borders;
@@ -54,6 +55,7 @@ __all__ = [
     "Sites",
     "border_factors",
     "cell_rule",
+    "distance_rows",
     "exclude_masked_sites",
     "masked_weights",
     "natural_neighbours",
@@ -241,7 +243,8 @@ class Distances:
     ----------
     h
         (k, n) float64 distance of every skin vertex from each site's vertex along mesh
-        edges: model units (``metric="length"``) or hops; ``inf`` beyond the depth.
+        edges: model units (``metric="length"``) or hops; ``inf`` beyond the depth, and
+        on the rows of sites whose distances no later step reads (:func:`distance_rows`).
     local
         (k, 2) each site's depth and margin in the same units.
     edge
@@ -259,8 +262,31 @@ class Distances:
     metric: str
 
 
+def distance_rows(sites: Sites, kin: Kinematics, moves: np.ndarray) -> np.ndarray:
+    """The sites whose distances the later steps read: the moving ones (their border
+    factors, :func:`border_factors`, and their cell margins) and the competitors (every
+    vertex's rivals, :func:`cell_rule`). A fixed site that bounds no cell needs none.
+
+    Parameters
+    ----------
+    sites, kin
+        The sites and the kinematics (feature-point ids of each site).
+    moves
+        (K,) bool per feature point: whether any FAP moves it.
+
+    Returns
+    -------
+    numpy.ndarray
+        (k,) bool.
+    """
+    ids = kin.fp_ids
+    return np.array([any(moves[c] or ids[c] in COMPETITORS for c in o) for o in sites.owners],
+                    bool)
+
+
 def surface_distances(V: np.ndarray, F: np.ndarray, site_vertex: np.ndarray, depth: float,
-                      margin: float, metric: str, size: float) -> Distances:
+                      margin: float, metric: str, size: float,
+                      needed: np.ndarray | None = None) -> Distances:
     """The edge-depth region (Noh et al.): how far each vertex is from each site's vertex.
 
     Parameters
@@ -278,12 +304,18 @@ def surface_distances(V: np.ndarray, F: np.ndarray, site_vertex: np.ndarray, dep
         ``"hops"``: hop counts (:func:`workbench.geometry.regions.edge_depth`).
     size
         The face size (bounding-box diagonal), model units.
+    needed
+        (k,) bool: the sites to search from (:func:`distance_rows`); the other rows stay
+        ``inf``. None: all.
 
     Returns
     -------
     Distances
     """
     n = len(V)
+    need = (np.ones(len(site_vertex), bool) if needed is None
+            else np.asarray(needed, dtype=bool))
+    h = np.full((len(site_vertex), n), np.inf)
     edges = regions.mesh_edges(F, n)
     edge = regions.vertex_edge_length(V, F, edges=edges)
     if metric == "hops":
@@ -291,10 +323,13 @@ def surface_distances(V: np.ndarray, F: np.ndarray, site_vertex: np.ndarray, dep
         local = [(max(1, round(depth / e)), max(1, round(margin / e))) for e in ell]
         limit = max(d for d, _ in local)
         A = regions.vertex_adjacency(F, n, edges=edges)
-        h = regions.edge_depth(None, n, site_vertex, limit, adjacency=A)
+        if need.any():
+            h[need] = regions.edge_depth(None, n, site_vertex[need], limit, adjacency=A)
         return Distances(h, np.array(local, dtype=np.float64), edge, 1.0, metric)
     A = regions.length_adjacency(V, F, edges=edges)
-    h = regions.edge_distance(V, None, site_vertex, depth, adjacency=A, workers=kernel_threads())
+    if need.any():
+        h[need] = regions.edge_distance(V, None, site_vertex[need], depth, adjacency=A,
+                                        workers=kernel_threads())
     local = np.tile([depth, margin], (len(site_vertex), 1))
     return Distances(h, local, edge, 1e-6 * size, metric)
 

@@ -483,7 +483,8 @@ def _skin_and_tongue(model: FaceModel, kin: Kinematics, moves: np.ndarray, depth
         notes.append("no skin feature point is moved by any FAP this model supports "
                      "(its FAPU may be unmeasurable): the skin stays still")
     if sites.k and moves.any():
-        dist = steps.surface_distances(V, F, sites.vertex, depth, margin, metric, model.size)
+        dist = steps.surface_distances(V, F, sites.vertex, depth, margin, metric, model.size,
+                                       steps.distance_rows(sites, kin, moves))
         cells = steps.cell_rule(dist, sites, kin, moves)
         for s, owners in enumerate(sites.owners):
             for c in owners:
