@@ -73,6 +73,8 @@ def test_mark_rigid_refuses_unknown_parts_and_the_skin(song_files):
         mark_rigid(m, ["lashes"])
     with pytest.raises(ModelError, match="the skin cannot be rigid"):
         mark_rigid(m, ["song_head-FACES"])
+    with pytest.warns(UserWarning, match="role teeth_lower is moved by FAPs, which it keeps"):
+        mark_rigid(m, ["song_teeth_lower-FACES"])
     twice = mark_rigid(m, [LASH, LASH])
     assert twice.parts[LASH].follows == "rigid"
     np.testing.assert_array_equal(twice.parts[LASH].vertices, m.parts[LASH].vertices)

@@ -5,19 +5,24 @@ rests on the skin along with it (song's eyelashes close with the lid). A stiff a
 resting on the face (glasses on the nose, a helmet) should not: :func:`mark_rigid` sets
 ``Part.follows = "rigid"`` on the named parts, so that they move with the head only. The
 flag is part of the model: the VRML and OBJ writers keep it, so ``facewb clean --rigid``
-stores it for every later command; ``pose``/``animate``/``show``/``render --rigid`` apply it
-to one run.
+stores it for every later command; ``pose``/``animate``/``show --rigid`` apply it
+to one run. Parts the FAPs move themselves (eyeballs, lower teeth, tongue: by role) keep
+that motion; marking one says so in a warning.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import warnings
 from collections.abc import Iterable
 
 from workbench.errors import ModelError
 from workbench.model import FaceModel
 
-__all__ = ["mark_rigid"]
+__all__ = ["FAP_ROLES", "mark_rigid"]
+
+#: Roles of the parts the FAPs move themselves (gaze, jaw, tongue points).
+FAP_ROLES = ("eyeball_l", "eyeball_r", "teeth_lower", "tongue")
 
 
 def mark_rigid(model: FaceModel, names: Iterable[str]) -> FaceModel:
@@ -52,6 +57,10 @@ def mark_rigid(model: FaceModel, names: Iterable[str]) -> FaceModel:
         if model.parts[name].role == "skin":
             raise ModelError(f"--rigid {name}: the skin cannot be rigid (the FAPs deform it)")
     for name in names:
+        role = model.parts[name].role
+        if role in FAP_ROLES:
+            warnings.warn(f"--rigid {name}: its role {role} is moved by FAPs, which it keeps; "
+                          "rigid only stops a part following the skin", stacklevel=2)
         model = model.with_part(dataclasses.replace(model.parts[name], follows="rigid"))
     return dataclasses.replace(
         model, provenance=model.provenance.with_note("marked rigid: " + ", ".join(names)))
