@@ -327,3 +327,29 @@ def test_an_imported_models_textures_outlive_the_upload(third_party, tmp_path):
     finally:
         w.close()
     assert not any(Path(t).exists() for t in paths)
+
+
+def test_the_selection_mark_moves_in_place_with_the_pose():
+    """A slider step moves the mark of the selected point in place (the same actors), and
+    the picture is the one a new plotter with a new mark draws."""
+    from workbench.view.render import snapshot
+
+    w = Workspace("generic-a", size=(240, 240))
+    try:
+        w.build_rig()
+        w.select("2.1")  # the chin: open_jaw moves it
+        w.draw()
+        marks = list(w._label_actors)
+        w.set_faps({3: 1000.0})
+        assert w.draw() is False
+        assert w._label_actors == marks
+        moved = snapshot(w.plotter)
+        w._meshes = None  # a new plotter (same camera), its mark made anew
+        assert w.draw() is True
+        fresh = snapshot(w.plotter)
+        assert (np.abs(moved.astype(int) - fresh.astype(int)).max(axis=2) > 24).mean() < 1e-3
+        w.select("3.5")  # another point: a new mark
+        w.draw()
+        assert w._label_fp == "3.5"
+    finally:
+        w.close()

@@ -107,6 +107,35 @@ class _PosedPoints:
         return self._positions[fp_id]
 
 
+def _move_mark(pl, names: list[str], position: np.ndarray) -> bool:
+    """Put the points of the mark's actors ``names`` (a sphere, a label: one point each) at
+    ``position``; ``False`` when an actor is not the kind
+    :func:`~workbench.view.render.add_feature_point_labels` makes (then draw it anew)."""
+    from vtkmodules.vtkRenderingLabel import vtkPointSetToLabelHierarchy
+
+    sets = []
+    for name in names:
+        actor = pl.renderer.actors.get(name)
+        mapper = actor.GetMapper() if actor is not None else None
+        if mapper is None or mapper.GetNumberOfInputConnections(0) != 1:
+            return False
+        source = mapper.GetInputConnection(0, 0).GetProducer()
+        data = (source.GetInputDataObject(0, 0) if isinstance(source, vtkPointSetToLabelHierarchy)
+                else mapper.GetInputDataObject(0, 0))
+        if data is None or not hasattr(data, "GetPoints") or data.GetPoints() is None:
+            return False
+        sets.append(data)
+    if not sets:
+        return False
+    for data in sets:
+        points = data.GetPoints()
+        for k in range(points.GetNumberOfPoints()):
+            points.SetPoint(k, *map(float, position))
+        points.Modified()
+        data.Modified()
+    return True
+
+
 class Workspace:
     """The state behind the web workbench.
 
@@ -151,6 +180,7 @@ class Workspace:
         self._view_key: tuple | None = None
         self._view_spec: str | None = None
         self._label_actors: list[str] = []  # the selection mark of the current plotter
+        self._label_fp: str | None = None  # the point it marks
         self.textures = True  # draw the texture images of textured parts
         self._uploads: Path | None = None
 
@@ -683,7 +713,7 @@ class Workspace:
             pl.camera.view_angle = old.camera.view_angle
             pl.reset_camera_clipping_range()
         if self.layer is None:
-            self._label_actors = []  # those were the old plotter's
+            self._label_actors, self._label_fp = [], None  # those were the old plotter's
             self._label_selection(pl)
         self._view_key = key
         self._view_spec = self.model_spec
@@ -693,17 +723,27 @@ class Workspace:
         return True
 
     def _label_selection(self, pl) -> None:
-        """Mark the selected feature point where the posed face has it (replacing the mark)."""
+        """Mark the selected feature point where the posed face has it.
+
+        The same point as before is moved in place (the mark's datasets get the new
+        position): making the mark's actors again took longer than posing the face, on
+        every slider step. Another point replaces the mark.
+        """
+        fp = self.session.selected_fp
+        if fp and fp == self._label_fp and fp in self.model.feature_points:
+            ids, P = self.feature_point_positions()
+            if _move_mark(pl, self._label_actors, P[ids.index(fp)]):
+                return
         before = set(pl.renderer.actors)
         for name in self._label_actors:
             pl.remove_actor(name, render=False)
-        fp = self.session.selected_fp
-        self._label_actors = []
+        self._label_actors, self._label_fp = [], None
         if not fp or fp not in self.model.feature_points:
             return
         ids, P = self.feature_point_positions()
         add_feature_point_labels(pl, _PosedPoints(dict(zip(ids, P, strict=True))), [fp])
         self._label_actors = [a for a in pl.renderer.actors if a not in before]
+        self._label_fp = fp
 
     def pick(self, x: float, y: float) -> str | None:
         """Select the feature point nearest to the surface under pixel (x, y).
