@@ -341,12 +341,90 @@ def edge_distance(
     out = np.full((len(s), n), np.inf)
     before = numba.get_num_threads()  # never more than the caller's (1 in a sweep worker)
     numba.set_num_threads(max(1, min(int(workers), before)))
+    graph = (A.indptr.astype(np.int64), A.indices.astype(np.int64), A.data.astype(np.float64))
+    shortest = float(A.data.min(initial=np.inf))
+    longest = float(A.data.max(initial=0.0))
     try:
-        _dijkstra_rows(A.indptr.astype(np.int64), A.indices.astype(np.int64),
-                       A.data.astype(np.float64), s, float(max_distance), out)
+        if 0.0 < shortest and longest / shortest < BUCKET_SPREAD:
+            _dial_rows(*graph, s, float(max_distance), 0.5 * shortest, out)
+        else:
+            _dijkstra_rows(*graph, s, float(max_distance), out)
     finally:
         numba.set_num_threads(before)
     return out
+
+
+#: Longest over shortest edge up to which :func:`edge_distance` uses a bucket queue (a
+#: ring of ``2 * spread + 2`` buckets) rather than a binary heap.
+BUCKET_SPREAD = 1000.0
+
+
+@nb.njit(cache=True, parallel=True, error_model="numpy")
+def _dial_rows(indptr, indices, weights, seeds, limit, width, out):  # pragma: no cover
+    """Dijkstra from each seed with a bucket queue (Dial): bucket ``floor(d / width)``,
+    ``width`` half the shortest edge, so a relaxation lands at least one bucket (two, less
+    rounding) beyond the vertex it comes from, and a vertex is final when its bucket comes
+    up: every neighbour that could lower it lies in an earlier bucket. So, as for the heap
+    (:func:`_dijkstra_rows`), each vertex ends with the smallest ``dist[u] + w(u, v)`` over
+    the neighbours settled before it, the same value to the bit. Entries are pushed again
+    when a distance drops and skipped when stale; the buckets form a ring of
+    ``longest / width + 2`` lists (the live entries span at most one edge).
+    """
+    n = indptr.shape[0] - 1
+    longest = 0.0
+    for k in range(weights.shape[0]):
+        longest = max(longest, weights[k])
+    ring = int(longest / width) + 3
+    for si in nb.prange(seeds.shape[0]):
+        dist = out[si]
+        done = np.zeros(n, np.bool_)
+        head = np.full(ring, -1, np.int64)
+        cap = indices.shape[0] + 1
+        nxt = np.empty(cap, np.int64)
+        who = np.empty(cap, np.int64)
+        used = 0
+        src = seeds[si]
+        dist[src] = 0.0
+        who[0] = src
+        nxt[0] = -1
+        head[0] = 0
+        used = 1
+        live = 1
+        b = 0
+        while live > 0:
+            slot = b % ring
+            e = head[slot]
+            if e < 0:
+                b += 1
+                continue
+            head[slot] = nxt[e]
+            live -= 1
+            u = who[e]
+            if done[u] or int(dist[u] / width) != b:
+                continue  # stale: settled already, or moved to an earlier bucket
+            done[u] = True
+            du = dist[u]
+            for k in range(indptr[u], indptr[u + 1]):
+                v = indices[k]
+                if done[v]:
+                    continue
+                nd = du + weights[k]
+                if nd > limit or nd >= dist[v]:
+                    continue
+                dist[v] = nd
+                if used >= cap:  # more pushes than edges cannot happen; keep it safe
+                    cap2 = 2 * cap
+                    nxt2 = np.empty(cap2, np.int64)
+                    who2 = np.empty(cap2, np.int64)
+                    nxt2[:cap] = nxt
+                    who2[:cap] = who
+                    nxt, who, cap = nxt2, who2, cap2
+                bv = int(nd / width) % ring
+                who[used] = v
+                nxt[used] = head[bv]
+                head[bv] = used
+                used += 1
+                live += 1
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
