@@ -117,10 +117,14 @@ def image_difference(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def wait_for_change(page, before: np.ndarray, min_fraction: float = 0.002) -> np.ndarray:
-    """Wait until the view differs from ``before`` in at least ``min_fraction`` of its pixels."""
+    """Wait until the view differs from ``before`` in at least ``min_fraction`` of its pixels,
+    in a picture of the view's size (after a slider move or a playback frame the smaller
+    interactive picture comes first, the full-size one a moment later)."""
     def changed():
         img = view_image(page)
-        return img if image_difference(img, before) >= min_fraction else None
+        (pw, ph), (vw, vh) = picture_and_view_size(page)
+        fits = abs(pw - vw) <= 1 and abs(ph - vh) <= 1
+        return img if fits and image_difference(img, before) >= min_fraction else None
 
     return poll(page, changed, "the picture to change")
 

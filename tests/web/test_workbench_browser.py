@@ -28,12 +28,21 @@ from browsing import (
 from conftest import start_server
 from sharedpaths import shared_path
 
-#: Records the time of every new picture of the view (performance.now(), ms).
+from workbench.app.scene import STILL_DELAY_S
+
+#: Records the time of every new picture of the view (performance.now(), ms) and, once
+#: loaded, its width against the view's (``window.__small``: times of the pictures sent
+#: smaller than the view, the interactive ones).
 WATCH_PICTURES_JS = """() => {
   window.__pictures = [];
+  window.__small = [];
   const img = document.querySelector('#view img');
   new MutationObserver(() => window.__pictures.push(performance.now()))
     .observe(img, {attributes: true, attributeFilter: ['src']});
+  img.addEventListener('load', () => {
+    if (img.naturalWidth < img.getBoundingClientRect().width - 1)
+      window.__small.push(window.__pictures[window.__pictures.length - 1]);
+  });
 }"""
 
 
@@ -109,33 +118,47 @@ def test_playback_keeps_wall_clock_time_and_pause_stops_on_the_frame_shown(page)
     elapsed_s = (t_pause - t0) / 1000
     page.wait_for_timeout(1000)  # anything still queued would arrive now
     late = [t for t in _pictures(page) if t > t_pause]
+    # frames are sent as smaller interactive pictures; after Pause the full-size picture of
+    # the frame shown follows (not another frame), and at most the frame on its way
+    late_frames = [t for t in page.evaluate("window.__small") if t > t_pause]
     assert _frame(page) == paused_at  # the label stays on the frame shown
-    assert len(late) <= 1, f"{len(late)} pictures arrived after Pause"
+    assert len(late_frames) <= 1, f"{len(late_frames)} frames arrived after Pause"
+    assert len(late) <= 2, f"{len(late)} pictures arrived after Pause"
     # wall clock: the frame reached is the time played at 25 fps (the file wraps), however
     # few were shown; up to a second off for the round trips of Play and Pause
     behind = (25 * elapsed_s - (paused_at - 1)) % 108
     assert min(behind, 108 - behind) <= 25, (paused_at, elapsed_s)
     fps = len(played) / elapsed_s
     print(f"\nplayback: {fps:.1f} frames/s shown in the page at 25 fps ({len(played)} "
-          f"pictures in {elapsed_s:.2f} s), {len(late)} after Pause; "
+          f"pictures in {elapsed_s:.2f} s), {len(late_frames)} frames after Pause; "
           f"load average {os.getloadavg()[0]:.2f}")
 
 
 def test_slider_to_picture_latency(page):
-    """Each one-unit step of a FAP slider (keyboard) until the page shows its picture."""
+    """Each one-unit step of a FAP slider (keyboard) until the page shows its picture (the
+    interactive one; the full-size one follows when the slider rests)."""
     page.locator("#fap-group-2 .v-expansion-panel-title").click()
     thumb = page.locator(".v-slider:has(#fap-slider-3) .v-slider-thumb")
     thumb.focus()
-    latencies = []
+    latencies, still = [], []
+    t_start = _now(page)
     for _ in range(10):
+        wait_for_picture(page)  # one move at a time: the last one's full-size picture is in
         n, t0 = len(_pictures(page)), _now(page)
         thumb.press("ArrowRight")
         page.wait_for_function("(n) => window.__pictures.length > n", arg=n)
         latencies.append(_pictures(page)[n] - t0)
-        page.wait_for_timeout(150)  # one move at a time
+        page.wait_for_function("(n) => window.__pictures.length > n + 1", arg=n)
+        still.append(_pictures(page)[n + 1] - t0)
+    wait_for_picture(page)
+    # each step's first picture was the smaller interactive one, then the full-size one came
+    small = [t for t in page.evaluate("window.__small") if t > t_start]
+    assert len(small) == len(latencies), (len(small), len(latencies))
     print(f"\nslider -> picture on generic-b: median {statistics.median(latencies):.0f} ms, "
           f"min {min(latencies):.0f}, max {max(latencies):.0f} ms over {len(latencies)} "
-          f"steps; load average {os.getloadavg()[0]:.2f}")
+          f"steps (full-size picture after {statistics.median(still):.0f} ms, "
+          f"{1000 * STILL_DELAY_S:.0f} ms of it waiting for the slider to rest); "
+          f"load average {os.getloadavg()[0]:.2f}")
     page.locator("#reset-faps").click()
 
 

@@ -27,6 +27,12 @@ from typing import TYPE_CHECKING, Any
 
 #: JPEG quality of the pictures sent (0-100).
 JPEG_QUALITY = 90
+#: Pictures of slider moves and playback frames are rendered at this fraction of the view's
+#: size (each side), for speed: rendering on the CPU (Mesa llvmpipe) costs by the pixel, and
+#: on generic-b a half-size picture takes about 60 % of the CPU time of a full one.
+INTERACTIVE_SCALE = 0.5
+#: The full-size ("still") picture follows when no interactive one came for this long (s).
+STILL_DELAY_S = 0.25
 #: A picture not acknowledged by the page after this long (s) is taken as lost.
 ACK_TIMEOUT_S = 2.0
 
@@ -81,6 +87,8 @@ class SceneView:
         self.pictures = 0
         self._sent_at: float | None = None  # when the picture on its way was sent
         self._stale = False  # the view changed while a picture was on its way
+        self._stale_interactive = False  # ... only by interactive changes
+        self._still = None  # the timer of the still picture after interactive ones
         self._patched = None  # the image delivery whose pushes go through send_picture
 
     def ui(self) -> None:
@@ -145,8 +153,12 @@ class SceneView:
         delivery.push_render = push_render
         self._patched = delivery
 
-    def send_picture(self) -> bool:
-        """Render, encode and publish the picture now; ``False`` when no page listens."""
+    def send_picture(self, scale: float = 1.0) -> bool:
+        """Render, encode and publish the picture now; ``False`` when no page listens.
+
+        ``scale`` < 1 renders it smaller (each side), the page stretching it over the
+        view (an interactive picture); the window keeps the view's size.
+        """
         from vtkmodules.vtkIOImage import vtkJPEGWriter
         from vtkmodules.vtkRenderingCore import vtkWindowToImageFilter
 
@@ -156,19 +168,27 @@ class SceneView:
         rw = self.app.ws.plotter.render_window
         view_id = str(delivery.get_global_id(rw))
         t0 = time.perf_counter()
-        rw.Render()
-        grab = vtkWindowToImageFilter()
-        grab.SetInput(rw)
-        grab.ReadFrontBufferOff()
-        grab.ShouldRerenderOff()  # just rendered
-        grab.Update()
+        full = tuple(rw.GetSize()[:2])
+        small = tuple(max(16, round(n * scale)) for n in full)
+        if scale < 1.0:
+            rw.SetSize(*small)
+        try:
+            rw.Render()
+            grab = vtkWindowToImageFilter()
+            grab.SetInput(rw)
+            grab.ReadFrontBufferOff()
+            grab.ShouldRerenderOff()  # just rendered
+            grab.Update()
+        finally:
+            if scale < 1.0:
+                rw.SetSize(*full)  # picking and the page's size sync see the view's size
         writer = vtkJPEGWriter()
         writer.SetInputConnection(grab.GetOutputPort())
         writer.WriteToMemoryOn()
         writer.SetQuality(JPEG_QUALITY)
         writer.Write()
         data = memoryview(writer.GetResult()).tobytes()
-        size = list(rw.GetSize()[:2])
+        size = list(small)
         self.pictures += 1
         self._sent_at = time.monotonic()
         delivery.publish("viewport.image.push.subscription", {
@@ -178,19 +198,49 @@ class SceneView:
             "workTime": round(1000 * (time.perf_counter() - t0))})
         return True
 
-    def push(self, new: bool) -> None:
-        """Send the current picture (``new``: the plotter was replaced)."""
+    def push(self, new: bool, interactive: bool = False) -> None:
+        """Send the current picture (``new``: the plotter was replaced).
+
+        ``interactive`` (a slider move, a playback frame): a smaller picture now
+        (:data:`INTERACTIVE_SCALE`), the full-size one once such changes pause for
+        :data:`STILL_DELAY_S`.
+        """
         if self.widget is None:
             return
         if new:  # the page switches to the new render window through trame-vtk
+            self._cancel_still()
             self.widget.replace_view(self.app.ws.plotter.render_window)
             self._watch_presses()
             return
-        if self.busy:
-            self._stale = True  # drawn when the page has taken the picture on its way
+        if self.busy:  # drawn when the page has taken the picture on its way
+            self._stale_interactive = interactive and (self._stale_interactive
+                                                       or not self._stale)
+            self._stale = True
             return
-        if not self.send_picture():
+        self._send(interactive)
+
+    def _send(self, interactive: bool) -> None:
+        self._cancel_still()
+        if not self.send_picture(INTERACTIVE_SCALE if interactive else 1.0):
             self.widget.update()
+            return
+        if interactive:
+            import asyncio
+
+            try:
+                loop = asyncio.get_running_loop()
+            except RuntimeError:  # no event loop (a script): nothing would send it later
+                return
+            self._still = loop.call_later(STILL_DELAY_S, self._send_still)
+
+    def _cancel_still(self) -> None:
+        if self._still is not None:
+            self._still.cancel()
+            self._still = None
+
+    def _send_still(self) -> None:
+        self._still = None
+        self.push(False)
 
     @property
     def busy(self) -> bool:
@@ -204,7 +254,7 @@ class SceneView:
         self._sent_at = None
         if self._stale:
             self._stale = False
-            self.send_picture()
+            self._send(self._stale_interactive)
 
     def _watch_presses(self) -> None:
         """Note the camera when a mouse button goes down in the current render window (the

@@ -143,8 +143,10 @@ class WorkbenchApp:
     def clear_error(self) -> None:
         self.state[keys.ERROR] = ""
 
-    def push(self) -> None:
-        """Redraw and send the picture."""
+    def push(self, interactive: bool = False) -> None:
+        """Redraw and send the picture (``interactive``: a slider move or a playback frame,
+        sent smaller at once and full-size when such changes pause; see
+        :meth:`SceneView.push`)."""
         ws = self.ws
         try:
             new = ws.draw()
@@ -156,7 +158,7 @@ class WorkbenchApp:
             ws.plugin = None
             self.state[keys.PLUGIN] = None  # PluginPanel keeps the message (nothing to change)
             new = ws.draw()
-        self.scene.push(new)
+        self.scene.push(new, interactive)
         self.state[keys.LAYER_NOTES] = list(ws.layer.notes) if ws.layer is not None else []
         self.state[keys.RENDER_COUNT] += 1  # makes screenshot names unique
 

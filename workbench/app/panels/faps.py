@@ -130,7 +130,7 @@ class FapPanel(Panel):
             return False
         self.pending = False
         s[keys.PLAYING] = False
-        self.app.push()
+        self.app.push(interactive=True)
         return True
 
     def rig_ready(self) -> bool:

@@ -137,12 +137,13 @@ class TimelinePanel(Panel):
         self.app.clear_error()
         self.show_frame()
 
-    def show_frame(self) -> None:
-        """Show the workspace's current frame: the picture, the labels, the sliders."""
+    def show_frame(self, interactive: bool = False) -> None:
+        """Show the workspace's current frame: the picture, the labels, the sliders
+        (``interactive``: scrubbing, stepping or playing; see :meth:`WorkbenchApp.push`)."""
         ws = self.ws
         self.state[keys.FRAME_INDEX] = ws.frame_index
         self.state[keys.FRAME_NUMBER] = ws.timeline.frames[ws.frame_index].number
-        self.app.push()
+        self.app.push(interactive)
         self.app.frame_changed()
 
     def on_scrub(self, **_) -> None:
@@ -155,7 +156,7 @@ class TimelinePanel(Panel):
         except WorkbenchError as exc:
             self.fail(exc)
             return
-        self.show_frame()
+        self.show_frame(interactive=True)
 
     def step(self, delta: int) -> None:
         try:
@@ -163,7 +164,7 @@ class TimelinePanel(Panel):
         except Exception as exc:  # RigNotReady too: the page says so
             self.fail(exc)
             return
-        self.show_frame()
+        self.show_frame(interactive=True)
 
     async def _play(self, playback: int) -> None:
         """Show the frame due by the wall clock at each tick until paused (or replaced)."""
@@ -189,7 +190,7 @@ class TimelinePanel(Panel):
                         s[keys.PLAYING] = False
                         break
                     else:
-                        self.show_frame()  # rendered and sent before the next tick
+                        self.show_frame(interactive=True)  # sent before the next tick
                         shown += 1
                         skipped += max(0, behind - 1)
                         elapsed = time.monotonic() - t0
