@@ -1,8 +1,9 @@
 """The compiled bookkeeping of ``influence.exclude_masked_sites`` against the numpy code it
 replaces and brute force: the threshold intervals and their sets straight from the sparse
 entries (``_intervals``) against ``threshold_intervals`` on the dense factors and a loop,
-the entry lookup (``_merge_rows``) against a dense table, and the bit-mask path of the whole
-step against its dense path (the one pools of 63 sites or more take)."""
+the scatter of the recomputed entries into S's places (``_scatter_rows``) against a dense
+table and bincount, and the bit-mask path of the whole step against its dense path (the
+one pools of 63 sites or more take)."""
 
 from __future__ import annotations
 
@@ -31,7 +32,9 @@ def test_intervals_and_present_sets_against_the_dense_rule(seed):
     assert np.array_equal(present, want)
 
 
-def test_merge_rows_against_a_dense_table():
+def test_scatter_rows_against_a_dense_table():
+    """Each entry of G lands where S holds (its vertex, its column), weighted per row,
+    split by the pool mask; the rest is dropped (oracle: dense position table, bincount)."""
     rng = np.random.default_rng(3)
     A = sp.random(40, 30, density=0.2, random_state=4, format="csc")
     A.sort_indices()
@@ -44,12 +47,20 @@ def test_merge_rows_against_a_dense_table():
     G = sp.random(70, 30, density=0.3, random_state=5, format="csr")  # rows: some vertex
     G.sort_indices()
     vertex = rng.integers(0, A.shape[0], G.shape[0])
-    got = steps._merge_rows(by_row.indptr.astype(np.int64), by_row.indices.astype(np.int64),
-                            by_row.data.astype(np.int64), G.indptr.astype(np.int64),
-                            G.indices.astype(np.int64), vertex.astype(np.int64))
+    weight = rng.uniform(0.1, 1.0, G.shape[0])
+    in_pool = rng.random(A.shape[1]) < 0.3
+    extra, done = steps._scatter_rows(
+        by_row.indptr.astype(np.int64), by_row.indices.astype(np.int64),
+        by_row.data.astype(np.int64), G.indptr.astype(np.int64), G.indices.astype(np.int64),
+        G.data, vertex.astype(np.int64), weight, in_pool)
     g_row = np.repeat(np.arange(G.shape[0]), np.diff(G.indptr))
-    assert np.array_equal(got, pos[vertex[g_row], G.indices])
-    assert (got >= 0).any() and (got < 0).any()
+    at = pos[vertex[g_row], G.indices]
+    hit = at >= 0
+    assert hit.any() and (~hit).any()
+    d = (weight[g_row] * G.data)[hit]
+    p = in_pool[G.indices[hit]]
+    assert np.array_equal(extra, np.bincount(at[hit][~p], d[~p], minlength=A.nnz))
+    assert np.array_equal(done, np.bincount(at[hit][p], d[p], minlength=A.nnz))
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])

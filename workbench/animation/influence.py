@@ -611,26 +611,48 @@ def exclude_masked_sites(S: sp.csc_matrix, factors: np.ndarray, moving: np.ndarr
     r = rows[member]
     Sg = sibson_coordinates_without(sites, V[r], left_out, subset.ravel())
     Sg.sort_indices()
-    g_row = np.repeat(np.arange(Sg.shape[0]), np.diff(Sg.indptr))
-    qr, c = r[g_row], Sg.indices.astype(np.int64)
     # The natural-neighbour region stays that of the full diagram (a site that only
     # becomes a neighbour once others are removed gains no weight). Each entry's place
     # in S: S's rows (a CSR copy holding the CSC positions) merged with Sg's.
     by_row = sp.csc_matrix((np.arange(S.nnz, dtype=np.float64), rows_of, S.indptr),
                            shape=S.shape).tocsr()
     by_row.sort_indices()
-    at = _merge_rows(by_row.indptr.astype(np.int64), by_row.indices.astype(np.int64),
-                     by_row.data.astype(np.int64), Sg.indptr.astype(np.int64),
-                     c, r.astype(np.int64))
-    inside = at >= 0
-    d = (a[qr] * (t1 - t0)[g_row] * Sg.data)[inside]
-    at, c = at[inside], c[inside]
-    pooled = np.isin(c, pool)
+    in_pool = np.zeros(S.shape[1], bool)
+    in_pool[pool] = True
+    extra, done = _scatter_rows(by_row.indptr.astype(np.int64), by_row.indices.astype(np.int64),
+                                by_row.data.astype(np.int64), Sg.indptr.astype(np.int64),
+                                Sg.indices.astype(np.int64), Sg.data, r.astype(np.int64),
+                                a[r] * (t1 - t0), in_pool)
     scale = np.ones(n)
     scale[rows] = 1.0 - a[rows]
-    blended = scale[rows_of] * S.data + np.bincount(at[~pooled], d[~pooled], minlength=S.nnz)
-    done = np.bincount(at[pooled], d[pooled], minlength=S.nnz)
-    return blended, done
+    return scale[rows_of] * S.data + extra, done
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _scatter_rows(indptr, indices, pos, g_indptr, g_cols, g_data, g_vertex, g_weight,
+                  in_pool):  # pragma: no cover - compiled
+    """``g_weight[i] * Sg[i, c]`` added at the place of entry (vertex ``g_vertex[i]``, c)
+    of S, into ``done`` for the pool columns and ``extra`` for the others; entries S does
+    not hold are dropped. Row i of Sg (sorted columns) is merged with that vertex's row of
+    S (``indptr``/``indices``/``pos``: a CSR copy of S, sorted, holding S's CSC positions).
+    Returns ``(extra, done)``, (S.nnz,) each; the sums run in Sg's entry order."""
+    extra = np.zeros(pos.shape[0])
+    done = np.zeros(pos.shape[0])
+    for i in range(g_indptr.shape[0] - 1):
+        v = g_vertex[i]
+        k = indptr[v]
+        end = indptr[v + 1]
+        for e in range(g_indptr[i], g_indptr[i + 1]):
+            c = g_cols[e]
+            while k < end and indices[k] < c:
+                k += 1
+            if k < end and indices[k] == c:
+                d = g_weight[i] * g_data[e]
+                if in_pool[c]:
+                    done[pos[k]] += d
+                else:
+                    extra[pos[k]] += d
+    return extra, done
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -677,24 +699,6 @@ def _intervals(er, ej, ef, n_rows):  # pragma: no cover - compiled
             if cut >= 1.0:
                 break
     return member[:m], t0[:m], t1[:m], present[:m]
-
-
-@nb.njit(cache=True, error_model="numpy")
-def _merge_rows(indptr, indices, pos, g_indptr, g_cols, g_vertex):  # pragma: no cover
-    """Position in S of each entry of Sg, -1 where S has none: row i of Sg (sorted columns
-    ``g_cols[g_indptr[i]:g_indptr[i+1]]``) is vertex ``g_vertex[i]``, merged with that row of
-    S (``indices``/``pos``: a CSR copy of S, sorted, holding S's CSC positions)."""
-    out = np.full(g_cols.shape[0], -1, np.int64)
-    for i in range(g_indptr.shape[0] - 1):
-        v = g_vertex[i]
-        k = indptr[v]
-        end = indptr[v + 1]
-        for e in range(g_indptr[i], g_indptr[i + 1]):
-            while k < end and indices[k] < g_cols[e]:
-                k += 1
-            if k < end and indices[k] == g_cols[e]:
-                out[e] = pos[k]
-    return out
 
 
 def threshold_intervals(F: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
