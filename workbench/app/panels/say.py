@@ -170,7 +170,7 @@ class SayPanel(Panel):
             self.fail(exc)
             return
         s[FRAME] = k
-        self.app.push()
+        self.app.push(interactive=True)  # a played frame: see WorkbenchApp.push
         self.app.frame_changed()
         self._shown += 1
         s[STATS] = f"{self._shown} pictures sent"

@@ -128,7 +128,7 @@ class StreamPanel(Panel):
         except WorkbenchError as exc:
             self.fail(exc)
             return
-        self.app.push()
+        self.app.push(interactive=True)  # a played frame: see WorkbenchApp.push
         self.app.frame_changed()
 
     # -- widgets --------------------------------------------------------------------------
