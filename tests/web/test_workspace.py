@@ -353,3 +353,20 @@ def test_the_selection_mark_moves_in_place_with_the_pose():
         assert w._label_fp == "3.5"
     finally:
         w.close()
+
+
+def test_plugins_draw_plain_parts_textured_with_the_switch(third_party):
+    """A plugin layer of a textured model draws its plain parts (the eyes...) with their
+    images while the switch is on (Session.textures), in colours when it is off."""
+    song = third_party("crystal_ttvs", "song.WRL")
+    w = Workspace(str(song), size=(160, 160))
+    try:
+        w.build_rig()
+        w.set_plugin("influence-regions", {"fp": "2.2"})
+        w.draw()
+        assert w.session.textures and _textured_actors(w.plotter) >= 1
+        w.set_textures(False)
+        assert w.draw() is True
+        assert not w.session.textures and _textured_actors(w.plotter) == 0
+    finally:
+        w.close()

@@ -699,6 +699,8 @@ class Workspace:
             set_view(pl, self.model, "front")
             self.layer = None
         else:
+            if self.session.textures != textures:  # plugins draw plain parts textured too
+                self.session = self.session.replace(textures=textures)
             layer = run_plugin(load_plugin(plugin), self.session, **self.params)
             pl = layer_plotter(layer, self.session.models, size, "front")
             self._meshes = None
