@@ -2,9 +2,10 @@
 
 Times, in the same run, on generic-b (15.5k skin vertices plus eyeballs, teeth and tongue):
 
-- ``workbench animate``: :func:`workbench.view.render.animate` writing an MP4 of the
-  frames (pose the rig, update the meshes' points in place, render with FXAA, read the
-  image back, encode with H.264: everything ``facewb animate`` does per frame);
+- ``animate --antialias none`` and ``fxaa``: :func:`workbench.view.render.animate`
+  writing an MP4 of the frames (pose the rig, update the meshes' points in place, render
+  without or with FXAA, read the image back, encode with H.264: everything
+  ``facewb animate`` does per frame);
 - ``bare VTK, no MSAA``: a plain PyVista plotter re-rendering one static sphere of the
   same vertex count and reading the image back, multisampling off (the floor set by
   VTK/Mesa on this machine);
@@ -37,12 +38,12 @@ from workbench.datasets import resolve_model  # noqa: E402
 from workbench.view import render  # noqa: E402
 
 
-def time_animate(rig, frames, size) -> float:
+def time_animate(rig, frames, size, **options) -> float:
     """Seconds per frame of :func:`render.animate` to an MP4 (after a short warm-up run)."""
     with tempfile.TemporaryDirectory() as tmp:
         render.animate(rig, frames[:5], Path(tmp) / "warm.mp4", size=size, progress=False)
         t = time.perf_counter()
-        render.animate(rig, frames, Path(tmp) / "out.mp4", size=size, progress=False)
+        render.animate(rig, frames, Path(tmp) / "out.mp4", size=size, progress=False, **options)
         return (time.perf_counter() - t) / len(frames)
 
 
@@ -80,16 +81,18 @@ def main() -> None:
                                  "raise_r_cornerlip": 200 * np.sin(k / 7),
                                  "head_yaw": 8000 * np.sin(k / 11)}, number=k)
               for k in range(args.frames)]
-    wb = time_animate(rig, frames, size)
+    runs = {f"animate --antialias {aa}": time_animate(rig, frames, size, antialias=aa)
+            for aa in ("none", "fxaa")}
     bare = time_bare(n, args.frames, size, 0)
     msaa = time_bare(n, args.frames, size, None)
     print(f"{model.name}: {model.skin.n_vertices} skin vertices, {n} in all parts, "
-          f"{size[0]}x{size[1]}, {args.frames} frames")
-    print(f"  workbench animate (MP4)   : {wb * 1e3:7.1f} ms/frame  {1 / wb:6.1f} fps")
-    print(f"  bare VTK loop, no MSAA    : {bare * 1e3:7.1f} ms/frame  {1 / bare:6.1f} fps"
-          f"  ratio animate / bare {wb / bare:.2f}")
-    print(f"  bare VTK loop, MSAA ({pv.global_theme.multi_samples}x)  : {msaa * 1e3:7.1f} "
-          f"ms/frame  {1 / msaa:6.1f} fps  ratio animate / MSAA {wb / msaa:.2f}")
+          f"{size[0]}x{size[1]}, {args.frames} frames (MP4, encoding included)")
+    for label, wb in runs.items():
+        print(f"  {label:27s}: {wb * 1e3:7.1f} ms/frame  {1 / wb:6.1f} fps"
+              f"  ratio to bare {wb / bare:.2f}")
+    print(f"  {'bare VTK loop, no MSAA':27s}: {bare * 1e3:7.1f} ms/frame  {1 / bare:6.1f} fps")
+    print(f"  {f'bare VTK loop, MSAA ({pv.global_theme.multi_samples}x)':27s}: {msaa * 1e3:7.1f} "
+          f"ms/frame  {1 / msaa:6.1f} fps")
     print("load average (1, 5, 15 min): {:.2f} {:.2f} {:.2f}".format(*os.getloadavg()))
 
 

@@ -602,6 +602,7 @@ def animate(
     n_frames: int | None = None,
     progress: bool = True,
     antialias: str = "fxaa",
+    renderers: int = 1,
 ) -> Path:
     """Render FAP frames on a rigged model to an MP4 file or a folder of PNGs.
 
@@ -633,6 +634,9 @@ def animate(
     antialias
         One of :data:`FRAME_ANTIALIASING`: ``"fxaa"`` (smoothed edges),
         ``"none"`` (fastest), or ``"msaa"`` (the stills' multisampling, slowest).
+    renderers
+        1: draw every frame here; 2: also in a worker process on the other core
+        (:mod:`workbench.view.renderpool`; the same pictures).
 
     Returns
     -------
@@ -651,22 +655,16 @@ def animate(
         raise WorkbenchError(f"{output}: exists and is not a folder (PNG frames go in a folder)")
     if antialias not in FRAME_ANTIALIASING:
         raise WorkbenchError(f"antialias {antialias!r}: one of {', '.join(FRAME_ANTIALIASING)}")
-    model = rig.model
-    pl = make_plotter(size)
-    set_frame_antialiasing(pl, antialias)
+    scene = dict(size=tuple(size), view=view, antialias=antialias)
+    pl, draw = frame_scene(rig.model, **scene)
+    worker = None
     try:
-        meshes = add_model(pl, model, textures=True)
-        set_view(pl, model, view)
-        pl.render()
+        if renderers > 1:
+            from workbench.view.renderpool import FrameWorker
 
-        def images():
-            for frame in frames:
-                posed = rig.pose(frame)
-                for name, mesh in meshes.items():
-                    set_part_points(mesh, posed[name])
-                pl.render()
-                yield snapshot(pl)
-
+            worker = FrameWorker(rig.model, scene)
+        posed = (rig.pose(frame) for frame in frames)
+        images = draw_all(posed, draw, worker)
         with Progress(disable=not progress, transient=True) as bar:
             task = bar.add_task(f"rendering {output.name}", total=n_frames)
             if to_video:
@@ -680,20 +678,73 @@ def animate(
                     )
                     writer.send(None)
                     try:
-                        _overlapped(images(), lambda k, img: writer.send(img),
+                        _overlapped(images, lambda k, img: writer.send(img),
                                     lambda: bar.advance(task))
                     finally:
                         writer.close()
             else:
                 # locked, so a later run removes it if this one is killed outright
                 with temporary_folder(output) as tmp:
-                    _overlapped(images(), lambda k, img: write_png(img, tmp / f"frame_{k:05d}.png"),
+                    _overlapped(images, lambda k, img: write_png(img, tmp / f"frame_{k:05d}.png"),
                                 lambda: bar.advance(task))
                     interrupts.check()  # a stop signal swallowed on the way replaces nothing
                     _replace_frames(tmp, output)
     finally:
+        if worker is not None:
+            worker.close()
         pl.close()
     return output
+
+
+def frame_scene(model: FaceModel, size: tuple[int, int], view: str, antialias: str):
+    """A plotter set up for animation frames of ``model`` and the function that draws one.
+
+    Returns ``(plotter, draw)``; ``draw(posed)`` puts the vertex positions (by part
+    name, model units) in place, renders and returns the (h, w, 3) uint8 image. The
+    camera is fixed on the neutral face. The worker of :mod:`workbench.view.renderpool`
+    draws with the same function, so its frames equal the caller's.
+    """
+    pl = make_plotter(size)
+    set_frame_antialiasing(pl, antialias)
+    meshes = add_model(pl, model, textures=True)
+    set_view(pl, model, view)
+    pl.render()
+
+    def draw(posed: dict[str, np.ndarray]) -> np.ndarray:
+        for name, mesh in meshes.items():
+            set_part_points(mesh, posed[name])
+        pl.render()
+        return snapshot(pl)
+
+    return pl, draw
+
+
+def draw_all(poses: Iterable[dict[str, np.ndarray]], draw, worker=None) -> Iterable[np.ndarray]:
+    """The images of ``poses`` in order, drawn by ``draw`` and, when it can take one, by
+    ``worker`` (a :class:`workbench.view.renderpool.FrameWorker`) on the other core.
+
+    Frames the worker finishes wait here until the ones before them are drawn; frames a
+    failed worker held are drawn by ``draw``.
+    """
+    done: dict[int, np.ndarray] = {}
+    nxt = 0
+    for k, posed in enumerate(poses):
+        if worker is not None and worker.can_take():
+            worker.submit(k, posed)
+        else:
+            done[k] = draw(posed)
+        if worker is not None:
+            done.update(worker.collect())
+            done.update({j: draw(p) for j, p in worker.orphans().items()})
+        while nxt in done:
+            yield done.pop(nxt)
+            nxt += 1
+    while worker is not None and worker.held:
+        done.update(worker.collect(block=True))
+        done.update({j: draw(p) for j, p in worker.orphans().items()})
+    while nxt in done:
+        yield done.pop(nxt)
+        nxt += 1
 
 
 def _overlapped(images: Iterable[np.ndarray], write, advance, depth: int = 4) -> None:
