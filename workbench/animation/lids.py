@@ -68,6 +68,10 @@ class LidCorrection:
         (n,) corrected minus rig weight.
     unmet
         Triangles whose inequality still fails after the iterations (0 when solved).
+    direction
+        (3,) unit vector: the correction applies to this component of the point's
+        displacement only (the inner brows' squeeze, :mod:`workbench.animation.brows`);
+        ``None`` for the whole displacement (the lids).
     """
 
     point: str
@@ -75,6 +79,11 @@ class LidCorrection:
     vertices: np.ndarray
     delta: np.ndarray
     unmet: int
+    direction: np.ndarray | None = None
+
+    def part_of(self, d: np.ndarray) -> np.ndarray:
+        """The part of a displacement ``d`` (3,) that this correction applies to."""
+        return d if self.direction is None else (d @ self.direction) * self.direction
 
 
 def monotone_weights(P: np.ndarray, T: np.ndarray, M: sp.csr_matrix, w: np.ndarray,
@@ -97,7 +106,9 @@ def monotone_weights(P: np.ndarray, T: np.ndarray, M: sp.csr_matrix, w: np.ndarr
         (n,) bool: the weights that may change (the point's own vertex and the vertices
         outside its region keep theirs).
     d
-        (3,) the largest displacement of the point, model units.
+        (3,) the largest displacement of the point, model units; or (k, 3) the corners
+        of a polygon of displacements (every travel inside it is then kept from
+        folding: ``n . n0`` is affine in the travel).
     keep, max_iterations
         See :data:`KEEP`, :data:`MAX_ITERATIONS`.
 
@@ -106,20 +117,54 @@ def monotone_weights(P: np.ndarray, T: np.ndarray, M: sp.csr_matrix, w: np.ndarr
     weights : numpy.ndarray
         (n,) corrected weights.
     unmet : int
-        Triangles still folding at ``d`` (0 when every inequality holds).
+        Inequalities (triangle, travel) still failing (0 when every one holds).
+    """
+    return monotone_blocks(P, T, [(M, d)], w, free, keep, max_iterations)
+
+
+def monotone_blocks(P: np.ndarray, T: np.ndarray, blocks, w: np.ndarray, free: np.ndarray,
+                    keep: float = KEEP, max_iterations: int = MAX_ITERATIONS
+                    ) -> tuple[np.ndarray, int]:
+    """:func:`monotone_weights` for several motions of the same unknowns at once.
+
+    ``blocks`` lists ``(M, d)``: the corners' weights along ``d`` are ``M @ w``. One block
+    ``(M, d)`` is :func:`monotone_weights`; two points moving in opposite directions
+    along one line (the inner brows squeezed towards each other) are one more block with
+    ``w`` both points' weights stacked and ``M = [M1, -M2]``: their displacements are
+    parallel, so the field is again one weight times one travel and ``n . n0`` affine.
     """
     x = np.array(w, dtype=np.float64)
     e1, e2 = P[T[:, 1]] - P[T[:, 0]], P[T[:, 2]] - P[T[:, 0]]
     n0 = np.cross(e1, e2)
-    c3 = np.einsum("ij,ij->i", np.cross(e1, d), n0)
-    c2 = np.einsum("ij,ij->i", np.cross(np.broadcast_to(d, e2.shape), e2), n0)
-    # n . n0 = |n0|^2 + A . (corner weights); corner weights = M w: one row of G per triangle
-    A = np.stack([-c2 - c3, c2, c3], axis=1)
-    C = sp.csr_matrix((A.ravel(), (np.repeat(np.arange(len(T)), 3), T.ravel())),
-                      shape=(len(T), len(P)))
-    G = (C @ M).tocsc()
-    G = G[:, np.flatnonzero(free)].tocsr()
-    b = (keep - 1.0) * (n0 * n0).sum(axis=1) - (C @ (M @ np.where(free, 0.0, x)))
+    Gs, bs = [], []
+    # n . n0 is affine in the travel: holding at each corner of a polygon of travels, the
+    # inequality holds over all of it (several rows per triangle, one per corner)
+    for M, d in blocks:
+        Gk, bk = _rows(e1, e2, n0, T, len(P), M, d, x, free, keep)
+        Gs += Gk
+        bs += bk
+    G, b = sp.vstack(Gs).tocsr(), np.concatenate(bs)
+    return _cimmino(G, b, x, free, max_iterations)
+
+
+def _rows(e1, e2, n0, T, m, M, d, x, free, keep):
+    """The inequalities ``G @ x[free] >= b`` of every triangle at each travel of ``d``."""
+    Gs, bs = [], []
+    for dk in np.atleast_2d(np.asarray(d, dtype=np.float64)):
+        c3 = np.einsum("ij,ij->i", np.cross(e1, dk), n0)
+        c2 = np.einsum("ij,ij->i", np.cross(np.broadcast_to(dk, e2.shape), e2), n0)
+        # n . n0 = |n0|^2 + A . (corner weights); corner weights = M w: a row per triangle
+        A = np.stack([-c2 - c3, c2, c3], axis=1)
+        C = sp.csr_matrix((A.ravel(), (np.repeat(np.arange(len(T)), 3), T.ravel())),
+                          shape=(len(T), m))
+        Gk = (C @ M).tocsc()
+        Gs.append(Gk[:, np.flatnonzero(free)].tocsr())
+        bs.append((keep - 1.0) * (n0 * n0).sum(axis=1) - (C @ (M @ np.where(free, 0.0, x))))
+    return Gs, bs
+
+
+def _cimmino(G, b, x, free, max_iterations):
+    """Simultaneous projections onto the violated half-spaces of ``G @ x[free] >= b``."""
     den = np.asarray(G.multiply(G).sum(axis=1)).ravel()
     rows = np.flatnonzero(den > 0)
     G, b, den = G[rows], b[rows], den[rows]
@@ -217,7 +262,9 @@ def lid_corrections(rig) -> tuple[LidCorrection, ...]:
 
 
 def correct_lids(rig, posed: dict[str, np.ndarray], displacement: np.ndarray,
-                 head: np.ndarray | None = None) -> dict[str, np.ndarray]:
+                 head: np.ndarray | None = None,
+                 corrections: tuple[LidCorrection, ...] | None = None
+                 ) -> dict[str, np.ndarray]:
     """``posed`` with the lid weight corrections of ``rig`` applied to the skin.
 
     Parameters
@@ -231,6 +278,9 @@ def correct_lids(rig, posed: dict[str, np.ndarray], displacement: np.ndarray,
         (K, 3) the motion's feature-point displacements, model units (head frame).
     head
         (4, 4) head transform applied to ``posed``, or ``None``.
+    corrections
+        The weight corrections to apply; ``None`` for :func:`lid_corrections` (the same
+        sum serves the brows' corrections, :mod:`workbench.animation.brows`).
 
     Returns
     -------
@@ -238,14 +288,16 @@ def correct_lids(rig, posed: dict[str, np.ndarray], displacement: np.ndarray,
         ``posed`` itself when no corrected lid point moves, else a new mapping with a
         new skin array.
     """
-    moving = [c for c in lid_corrections(rig) if displacement[c.column].any()]
+    if corrections is None:
+        corrections = lid_corrections(rig)
+    moving = [c for c in corrections if c.part_of(displacement[c.column]).any()]
     if not moving:
         return posed
     name = rig.model.skin.name
     S = np.array(posed[name], dtype=np.float64)
     R = np.eye(3) if head is None else head[:3, :3]
     for c in moving:
-        S[c.vertices] += c.delta[:, None] * (R @ displacement[c.column])
+        S[c.vertices] += c.delta[:, None] * (R @ c.part_of(displacement[c.column]))
     out = dict(posed)
     out[name] = S
     return out

@@ -32,6 +32,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from workbench.animation import influence as steps
+from workbench.animation.brows import brow_corrections
 from workbench.animation.fap import FapFrame
 from workbench.animation.followers import carry_followers
 from workbench.animation.influence import (  # noqa: F401 - the method's constants, also here
@@ -241,6 +242,8 @@ class Rig:
             return out
         # lids shut without folding (their weights' correction: workbench.animation.lids)
         out = correct_lids(self, out, D, H)
+        # inner brows squeeze and lower without folding (workbench.animation.brows)
+        out = correct_lids(self, out, D, H, brow_corrections(self))
         # parts resting on the skin (eyelashes) are carried along by it
         return carry_followers(self.model, out, H)
 

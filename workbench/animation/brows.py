@@ -1,0 +1,105 @@
+"""Inner brows that squeeze and lower without folding: their weights kept monotone.
+
+``squeeze_l_eyebrow`` / ``squeeze_r_eyebrow`` (37, 38) move the inner brow points 4.1 / 4.2
+horizontally towards the nose by ES units, and ``raise_l_i_eyebrow`` / ``raise_r_i_eyebrow``
+(31, 32) vertically by ENS units. Frowns ask for a lot: VREng ``jag.fap`` frame 46 squeezes
+by 213 ES and lowers by 255 ENS (13.9 mm in and 11 mm down on generic-b, whose inner brows
+are 18.4 mm from the midline), Crystal TTVS ``7_basic_emotion.fap`` frame 0 by 220 ES and
+180 ENS. Either squeeze alone folds nothing; together they fold 106 triangles on generic-b
+(jag's values): each inner brow's weight reaches past the midline (0.42 on it, 0.25 at
+3.9 mm beyond, slope about 0.04 per mm), so over the nose bridge the two opposite motions
+add to a field whose slope times the travel exceeds 1 and the skin either side of the
+midline crosses over.
+
+The cure is the lids' (:mod:`workbench.animation.lids`): for one point's displacement ``d``
+a triangle's ``n . n0`` is affine in ``d`` and in the point's weights, so keeping
+:data:`~workbench.animation.lids.KEEP` of every triangle's orientation at the corners of a
+box of travels keeps it over the whole box; :func:`~workbench.animation.lids.monotone_weights`
+finds the nearest such weights once per rig. The box is the face's own geometry, not the
+standard's ranges (which are 0.88 ES0 and 0.88 ENS0 either way, more than any face has room
+for): squeezing up to the midline (the middle of 4.1 and 4.2), lowering down to the height
+of the upper lid margin below (3.1 / 3.2), and raising as far. The point's own vertex keeps
+weight 1 and every other feature point's vertex 0, so every FAP still moves its feature
+point by exactly its value; ``W`` is left as built and the difference is added in
+``Rig.pose`` (:func:`~workbench.animation.lids.correct_lids` with these corrections).
+"""
+
+from __future__ import annotations
+
+import weakref
+
+import numpy as np
+import scipy.sparse as sp
+
+from workbench.animation.lids import LidCorrection, _corners, monotone_blocks
+from workbench.errors import FeaturePointError
+
+__all__ = ["BROWS", "brow_corrections"]
+
+#: The inner brow points (left, right).
+BROWS: tuple[str, str] = ("4.1", "4.2")
+#: How far the squeeze is kept from folding: the inner brows brought this fraction of the
+#: way to the midline (both at once; jag asks 0.76 of it on generic-b, 7_basic_emotion
+#: 0.78). All the way would crush the skin between them to nothing.
+SQUEEZE = 0.85
+
+_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def brow_corrections(rig) -> tuple[LidCorrection, ...]:
+    """The inner brows' weight corrections of ``rig`` (computed once per rig, cached).
+
+    Parameters
+    ----------
+    rig
+        A :class:`workbench.animation.rig.Rig`.
+
+    Returns
+    -------
+    tuple of LidCorrection
+        One per inner brow point whose weights change (none on a model without both
+        4.1 and 4.2 bound to the skin).
+    """
+    hit = _CACHE.get(rig)
+    if hit is not None:
+        return hit
+    result = _brow_corrections(rig)
+    _CACHE[rig] = result
+    return result
+
+
+def _brow_corrections(rig) -> tuple[LidCorrection, ...]:
+    model, kin = rig.model, rig.kinematics
+    skin = model.skin
+    fps = [model.feature_points.get(p) for p in BROWS]
+    if any(fp is None or not fp.bound or fp.part != skin.name for fp in fps):
+        return ()
+    try:
+        cols = [kin.index(p) for p in BROWS]
+    except FeaturePointError:
+        return ()
+    half = 0.5 * float(model.position(BROWS[1])[0] - model.position(BROWS[0])[0])
+    if half == 0.0:
+        return ()
+    n = skin.n_vertices
+    w = np.asarray(rig.W[:, cols].toarray())  # (n, 2)
+    free = w != 0  # other points' vertices have 0 here: they keep it (exact FAPs)
+    for c, fp in enumerate(fps):
+        free[fp.vertex, c] = False
+    if not free.any():
+        return ()
+    P, T, M = _corners(model, np.flatnonzero(free.any(axis=1)))
+    zero = sp.csr_matrix(M.shape)
+    d = np.array([[SQUEEZE * half, 0.0, 0.0]])  # 4.1 towards the midline (4.2: -d)
+    blocks = [(sp.hstack([M, zero]).tocsr(), d),       # 4.1 squeezed alone
+              (sp.hstack([zero, M]).tocsr(), -d),      # 4.2 alone
+              (sp.hstack([M, -M]).tocsr(), d)]         # both towards each other
+    x, unmet = monotone_blocks(P, T, blocks, w.T.ravel(), free.T.ravel())
+    fixed = x.reshape(2, n).T
+    out = []
+    for c, p in enumerate(BROWS):
+        changed = np.flatnonzero(np.abs(fixed[:, c] - w[:, c]) > 1e-15)
+        if len(changed):
+            out.append(LidCorrection(p, cols[c], changed, fixed[changed, c] - w[changed, c],
+                                     unmet, direction=np.array([1.0, 0.0, 0.0])))
+    return tuple(out)
