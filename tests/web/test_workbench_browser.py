@@ -20,6 +20,7 @@ from browsing import (
     docs_screenshot,
     goto_workbench,
     image_difference,
+    poll,
     record_errors,
     view_image,
     wait_for_change,
@@ -29,6 +30,7 @@ from conftest import start_server
 from sharedpaths import shared_path
 
 from workbench.app.scene import STILL_DELAY_S
+from workbench.app.server import MIN_VIEW_SHARE
 
 #: Records the time of every new picture of the view (performance.now(), ms) and, once
 #: loaded, its width against the view's (``window.__small``: times of the pictures sent
@@ -249,5 +251,16 @@ def test_a_page_load_logs_no_errors(browser, server_url, page):
         goto_workbench(pg, server_url)
         wait_for_picture(pg)
         assert not errors, errors
+        # a narrow window starts with the right panel folded: the view keeps its share
+        def right_x():
+            box = pg.locator("#right-panel").bounding_box()
+            return 800 if box is None else box["x"]
+
+        poll(pg, lambda: True if right_x() >= 800 else None, "the right panel to fold")
+        poll(pg, lambda: True if pg.locator("#view").bounding_box()["width"]
+             >= MIN_VIEW_SHARE * 800 else None, "the view to take the room")
+        assert pg.locator("#left-panel").bounding_box()["x"] == 0  # the left one stays
+        pg.locator("#right-toggle").click()  # and the user opens it again
+        poll(pg, lambda: True if right_x() < 800 else None, "the right panel to open")
     finally:
         context.close()

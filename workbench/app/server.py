@@ -51,6 +51,24 @@ __all__ = ["WorkbenchApp", "fap_controls", "make_app", "serve"]
 #: Width of the side panels (CSS pixels).
 LEFT_WIDTH = 340
 RIGHT_WIDTH = 320
+#: At load, side panels start folded while the view would get less than this share of
+#: the window's width (the right one first: at 800x600 both open left the view 140 px).
+MIN_VIEW_SHARE = 0.45
+
+#: The page tells the server its window's width once, at load (:meth:`fit_panels`).
+WINDOW_WIDTH_JS = "window.trame.trigger('window_width', [window.innerWidth]);"
+
+
+def panels_that_fit(width: float) -> tuple[bool, bool]:
+    """Whether the (left, right) side panels start open in a window ``width`` px wide.
+
+    Each folds while the view would get less than :data:`MIN_VIEW_SHARE` of the width,
+    the right one first (at 800x600 both open left the view 140 px).
+    """
+    keep = MIN_VIEW_SHARE * width
+    right = width - LEFT_WIDTH - RIGHT_WIDTH >= keep
+    left = right or width - LEFT_WIDTH >= keep
+    return left, right
 
 #: Vuetify defaults of the page. A select's menu takes the width of its longest item (the
 #: plugin list's descriptions): as wide as the page, it was clamped to the window, its
@@ -260,6 +278,16 @@ class WorkbenchApp:
         s[keys.LEFT_OPEN] = True
         s[keys.RIGHT_OPEN] = True
         self.ctrl.screenshot = self.take_screenshot
+        self.server.trigger("window_width")(self.fit_panels)
+
+    def fit_panels(self, width: float) -> None:
+        """Fold the side panels a window ``width`` px wide has no room for (at load)."""
+        try:
+            left, right = panels_that_fit(float(width))
+        except (TypeError, ValueError):
+            return  # not a width: leave the panels as they are
+        self.state[keys.LEFT_OPEN] = left
+        self.state[keys.RIGHT_OPEN] = right
 
     def build(self):
         """Bind every panel, lay the page out; returns the trame server (not started)."""
@@ -297,6 +325,9 @@ class WorkbenchApp:
         from trame.widgets import vuetify3 as v3
 
         with VAppLayout(self.server, full_height=True, vuetify_config=VUETIFY_CONFIG):
+            from trame.widgets import client
+
+            client.Script(WINDOW_WIDTH_JS)
             with v3.VAppBar(density="compact", elevation=1):
                 v3.VAppBarNavIcon(click=f"{keys.LEFT_OPEN} = !{keys.LEFT_OPEN}",
                                   id="left-toggle")
