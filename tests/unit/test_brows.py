@@ -105,3 +105,26 @@ def test_generic_b_squeezed_brows_fold_less_and_points_move_exactly(generic_b_ri
             j = rig.kinematics.index(fp.id)
             assert np.allclose(posed[skin.name][fp.vertex] - skin.vertices[fp.vertex], D[j],
                                atol=1e-9)
+
+
+def test_generic_b_lowered_brows_fold_no_more(generic_b_rig):
+    """The inner brows lowered by jag's 255 ENS (11 mm, within the lid's height below)."""
+    from workbench.animation.brows import brow_corrections
+    from workbench.animation.motion import motion
+    from workbench.animation.quality import pose_changes
+
+    rig = generic_b_rig
+    model, skin = rig.model, rig.model.skin
+    m = motion(rig.kinematics, {"raise_l_i_eyebrow": -255, "raise_r_i_eyebrow": -255})
+    D = m.displacement
+    before = len(flipped_faces_against(skin.vertices, skin.vertices + rig.W @ D, skin.faces))
+    posed = rig.pose(m)
+    assert before > 10
+    assert pose_changes(model, posed)[skin.name].flipped_triangles == 0
+    vertical = [c for c in brow_corrections(rig) if c.direction[1] == 1.0]
+    assert {c.point for c in vertical} == {"4.1", "4.2"}
+    for p in ("4.1", "4.2"):
+        fp = model.feature_points[p]
+        j = rig.kinematics.index(p)
+        np.testing.assert_allclose(posed[skin.name][fp.vertex] - skin.vertices[fp.vertex],
+                                   D[j], atol=1e-9)

@@ -469,7 +469,9 @@ def test_weights_are_a_sparse_operator(coarse):
 
 def test_compiled_pose_equals_the_sparse_product(coarse):
     """The fused kernel of pose() against the plain scipy expression."""
-    m = coarse.motion({3: 250, 31: -80, 48: 7000, 49: -4000, 47: 20000, 44: 100})
+    # a brow FAP of the middle brow: the inner brows' (31, 32, 37, 38) and the lids' motions
+    # get their weight corrections on top (workbench.animation.brows, .lids)
+    m = coarse.motion({3: 250, 33: -80, 48: 7000, 49: -4000, 47: 20000, 44: 100})
     posed = coarse.pose(m)
     H = m.head
     V = coarse.model.skin.vertices + coarse.W @ m.displacement

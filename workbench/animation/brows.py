@@ -13,15 +13,21 @@ midline crosses over.
 
 The cure is the lids' (:mod:`workbench.animation.lids`): for one point's displacement ``d``
 a triangle's ``n . n0`` is affine in ``d`` and in the point's weights, so keeping
-:data:`~workbench.animation.lids.KEEP` of every triangle's orientation at the corners of a
-box of travels keeps it over the whole box; :func:`~workbench.animation.lids.monotone_weights`
-finds the nearest such weights once per rig. The box is the face's own geometry, not the
-standard's ranges (which are 0.88 ES0 and 0.88 ENS0 either way, more than any face has room
-for): squeezing up to the midline (the middle of 4.1 and 4.2), lowering down to the height
-of the upper lid margin below (3.1 / 3.2), and raising as far. The point's own vertex keeps
-weight 1 and every other feature point's vertex 0, so every FAP still moves its feature
-point by exactly its value; ``W`` is left as built and the difference is added in
-``Rig.pose`` (:func:`~workbench.animation.lids.correct_lids` with these corrections).
+:data:`~workbench.animation.lids.KEEP` of every triangle's orientation at the ends of a
+travel keeps it over the whole travel. Two points moving towards each other along one
+line make one weight field (``w41 - w42``) times one travel, so the pair is one more block
+of the same inequalities (:func:`~workbench.animation.lids.monotone_blocks`, the brows
+alone and together, solved at once). The travels are the face's own geometry, not the
+standard's ranges (0.88 ES0 and 0.88 ENS0 either way, more than any face has room for):
+squeezed :data:`SQUEEZE` of the way to the midline (the middle of 4.1 and 4.2), and
+lowered down to the height of the upper lid margin below (:data:`LIDS`, jag's 11 mm alone
+folded 31 triangles above the inner eye corners of generic-b) or raised as far. Each
+correction applies to its own part of the brow's displacement (horizontal, vertical); a
+squeeze and a lowering at once are bilinear in the two and not bounded by either. The
+point's own vertex keeps weight 1 and every other feature point's vertex 0, so every FAP
+still moves its feature point by exactly its value; ``W`` is left as built and the
+difference is added in ``Rig.pose`` (:func:`~workbench.animation.lids.correct_lids` with
+these corrections).
 """
 
 from __future__ import annotations
@@ -43,6 +49,11 @@ BROWS: tuple[str, str] = ("4.1", "4.2")
 #: 0.78). All the way would crush the skin between them to nothing.
 SQUEEZE = 0.85
 
+#: The upper lid margins below the inner brows, and the fraction of the height between
+#: brow and lid that the brows are kept from folding when lowered (or raised as far).
+LIDS: tuple[str, str] = ("3.1", "3.2")
+LOWER = 1.0
+
 _CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
@@ -57,8 +68,9 @@ def brow_corrections(rig) -> tuple[LidCorrection, ...]:
     Returns
     -------
     tuple of LidCorrection
-        One per inner brow point whose weights change (none on a model without both
-        4.1 and 4.2 bound to the skin).
+        Per inner brow point whose weights change, one for the horizontal part of its
+        displacement and one for the vertical part (``direction``); none on a model
+        without both 4.1 and 4.2 bound to the skin, no vertical one without 3.1 and 3.2.
     """
     hit = _CACHE.get(rig)
     if hit is not None:
@@ -81,7 +93,6 @@ def _brow_corrections(rig) -> tuple[LidCorrection, ...]:
     half = 0.5 * float(model.position(BROWS[1])[0] - model.position(BROWS[0])[0])
     if half == 0.0:
         return ()
-    n = skin.n_vertices
     w = np.asarray(rig.W[:, cols].toarray())  # (n, 2)
     free = w != 0  # other points' vertices have 0 here: they keep it (exact FAPs)
     for c, fp in enumerate(fps):
@@ -91,9 +102,30 @@ def _brow_corrections(rig) -> tuple[LidCorrection, ...]:
     P, T, M = _corners(model, np.flatnonzero(free.any(axis=1)))
     zero = sp.csr_matrix(M.shape)
     d = np.array([[SQUEEZE * half, 0.0, 0.0]])  # 4.1 towards the midline (4.2: -d)
-    blocks = [(sp.hstack([M, zero]).tocsr(), d),       # 4.1 squeezed alone
-              (sp.hstack([zero, M]).tocsr(), -d),      # 4.2 alone
-              (sp.hstack([M, -M]).tocsr(), d)]         # both towards each other
+    squeeze = [(sp.hstack([M, zero]).tocsr(), d),       # 4.1 squeezed alone
+               (sp.hstack([zero, M]).tocsr(), -d),      # 4.2 alone
+               (sp.hstack([M, -M]).tocsr(), d)]         # both towards each other
+    out = list(_solved(P, T, squeeze, w, free, cols, np.array([1.0, 0.0, 0.0])))
+    drop = LOWER * min(_lowering(model, p, lid) for p, lid in zip(BROWS, LIDS, strict=True))
+    if drop > 0:
+        d = np.array([[0.0, -drop, 0.0], [0.0, drop, 0.0]])  # lowered and raised as far
+        vertical = [(sp.hstack([M, zero]).tocsr(), d), (sp.hstack([zero, M]).tocsr(), d),
+                    (sp.hstack([M, M]).tocsr(), d)]  # both the same way
+        out += _solved(P, T, vertical, w, free, cols, np.array([0.0, 1.0, 0.0]))
+    return tuple(out)
+
+
+def _lowering(model, point: str, lid: str) -> float:
+    """How far below ``point`` the lid margin ``lid`` lies (0 without it), model units."""
+    if lid not in model.feature_points:
+        return 0.0
+    return max(0.0, float(model.position(point)[1] - model.position(lid)[1]))
+
+
+def _solved(P, T, blocks, w, free, cols, direction) -> list[LidCorrection]:
+    """Both brows' weights solved together for ``blocks``: their corrections along
+    ``direction``."""
+    n = len(w)
     x, unmet = monotone_blocks(P, T, blocks, w.T.ravel(), free.T.ravel())
     fixed = x.reshape(2, n).T
     out = []
@@ -101,5 +133,5 @@ def _brow_corrections(rig) -> tuple[LidCorrection, ...]:
         changed = np.flatnonzero(np.abs(fixed[:, c] - w[:, c]) > 1e-15)
         if len(changed):
             out.append(LidCorrection(p, cols[c], changed, fixed[changed, c] - w[changed, c],
-                                     unmet, direction=np.array([1.0, 0.0, 0.0])))
-    return tuple(out)
+                                     unmet, direction=direction))
+    return out
