@@ -89,3 +89,58 @@ def test_cache_folder_follows_xdg(monkeypatch, tmp_path):
     monkeypatch.delenv("XDG_CACHE_HOME")
     monkeypatch.setenv("HOME", str(tmp_path / "home"))
     assert rigcache.cache_dir() == tmp_path / "home" / ".cache" / "facewb" / "rigs"
+
+
+def _same_corrections(a, b) -> None:
+    assert len(a) == len(b) > 0
+    for x, y in zip(a, b, strict=True):
+        assert (x.point, x.column, x.unmet) == (y.point, y.column, y.unmet)
+        np.testing.assert_array_equal(x.vertices, y.vertices)
+        np.testing.assert_array_equal(x.delta, y.delta)
+        assert (x.direction is None) == (y.direction is None)
+        if x.direction is not None:
+            np.testing.assert_array_equal(x.direction, y.direction)
+
+
+def test_lid_and_brow_corrections_are_kept_beside_the_rig(cache, monkeypatch):
+    from workbench.animation import brows, lids
+    from workbench.datasets import resolve_model
+
+    face = resolve_model("generic-a")
+    first = build_rig(face)
+    computed = (lids.lid_corrections(first), brows.brow_corrections(first))
+    assert len(list(cache.glob("rig-*-lids-*.npz"))) == 1
+    assert len(list(cache.glob("rig-*-brows-*.npz"))) == 1
+    # a reopened model reads them: the solves must not run again
+    monkeypatch.setattr(lids, "_lid_corrections", lambda rig: pytest.fail("lids solved"))
+    monkeypatch.setattr(brows, "_brow_corrections", lambda rig: pytest.fail("brows solved"))
+    again = build_rig(face.replace(name="reopened"))
+    _same_corrections(lids.lid_corrections(again), computed[0])
+    _same_corrections(brows.brow_corrections(again), computed[1])
+
+
+def test_damaged_corrections_are_solved_again(cache):
+    from workbench.animation import lids
+    from workbench.datasets import resolve_model
+
+    face = resolve_model("generic-a")
+    fresh = lids.lid_corrections(build_rig(face))
+    (entry,) = cache.glob("rig-*-lids-*.npz")
+    entry.write_bytes(b"garbage")
+    _same_corrections(lids.lid_corrections(build_rig(face)), fresh)
+    with np.load(entry) as z:  # replaced by a sound file
+        assert int(z["n"]) == len(fresh)
+
+
+def test_other_weights_get_their_own_corrections(cache):
+    # a deformation method's rig keeps its base rig's cache_key, with other weights
+    from workbench.animation import lids
+    from workbench.datasets import resolve_model
+    from workbench.methods import build
+
+    face = resolve_model("generic-a")
+    lids.lid_corrections(build_rig(face))
+    paper = build(face, "paper")
+    assert paper.cache_key is not None and (paper.W != build_rig(face).W).nnz
+    lids.lid_corrections(paper)
+    assert len(list(cache.glob("rig-*-lids-*.npz"))) == 2

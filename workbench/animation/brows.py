@@ -75,7 +75,9 @@ def brow_corrections(rig) -> tuple[LidCorrection, ...]:
     hit = _CACHE.get(rig)
     if hit is not None:
         return hit
-    result = _brow_corrections(rig)
+    from workbench.animation import rigcache
+
+    result = rigcache.derived(rig, "brows", _brow_corrections)  # a solve: kept on disk
     _CACHE[rig] = result
     return result
 

@@ -231,6 +231,14 @@ def lid_corrections(rig) -> tuple[LidCorrection, ...]:
     hit = _CACHE.get(rig)
     if hit is not None:
         return hit
+    from workbench.animation import rigcache
+
+    result = rigcache.derived(rig, "lids", _lid_corrections)  # a solve: kept on disk
+    _CACHE[rig] = result
+    return result
+
+
+def _lid_corrections(rig) -> tuple[LidCorrection, ...]:
     model, kin = rig.model, rig.kinematics
     skin = model.skin
     out = []
@@ -256,9 +264,7 @@ def lid_corrections(rig) -> tuple[LidCorrection, ...]:
         changed = np.flatnonzero(np.abs(fixed - w) > 1e-15)
         if len(changed):
             out.append(LidCorrection(point, j, changed, fixed[changed] - w[changed], unmet))
-    result = tuple(out)
-    _CACHE[rig] = result
-    return result
+    return tuple(out)
 
 
 def correct_lids(rig, posed: dict[str, np.ndarray], displacement: np.ndarray,

@@ -146,6 +146,10 @@ class Rig:
     sites
         (M, 3) the Sibson sites of the skin operator, model units: one per skin
         vertex carrying feature points, the free points, then the enclosing cage.
+    cache_key
+        The rig's key in :mod:`workbench.animation.rigcache` (``None``: not built by
+        :func:`build_rig`); what is derived from the rig once (the lid and brow weight
+        corrections) is kept on disk under it too.
     """
 
     model: FaceModel
@@ -159,6 +163,7 @@ class Rig:
     row_error: float
     notes: tuple[str, ...] = ()
     sites: np.ndarray | None = None
+    cache_key: str | None = None
     _pupils: Mapping[str, tuple[np.ndarray, np.ndarray, float]] = field(
         repr=False, default_factory=dict)
     # Column-major copies of the operators for the compiled pose (see _deform).
@@ -430,7 +435,7 @@ def build_rig(
                metric=metric, extents=MappingProxyType(dict(built.extents)),
                tongue=built.tongue, row_error=built.row_error,
                notes=(*built.notes, *(f"FAP {f}: {why}" for f, why in kin.unsupported.items())),
-               sites=built.sites, _pupils=MappingProxyType(pupils))
+               sites=built.sites, cache_key=key, _pupils=MappingProxyType(pupils))
 
 
 def moving_points(kin: Kinematics) -> np.ndarray:

@@ -13,6 +13,11 @@ after its key, a BLAKE2b digest of
 - the rig code itself: the source of the modules that compute the operators, so that
   a change to the method (or to one of its constants) never meets an old entry.
 
+What is derived from a built rig once and costs a solve (the lid and brow weight
+corrections, :mod:`workbench.animation.lids`, :mod:`workbench.animation.brows`) is kept
+beside its entry, ``rig-KEY-NAME-DIGEST.npz``, the digest taken of the weights too
+(:func:`derived`).
+
 Entries are written atomically (:mod:`workbench.atomic`); an entry that cannot be read, or
 whose arrays do not fit its key and the model, is rebuilt and replaced, never trusted.
 
@@ -34,7 +39,7 @@ import scipy.sparse as sp
 from workbench.atomic import atomic_path
 from workbench.model import FaceModel
 
-__all__ = ["FORMAT", "cache_dir", "enabled", "load", "rig_key", "store"]
+__all__ = ["FORMAT", "cache_dir", "derived", "enabled", "load", "rig_key", "store"]
 
 #: Version of the entry layout (bump when the arrays stored change).
 FORMAT = 1
@@ -46,6 +51,8 @@ CODE_MODULES = (
     "workbench.geometry._sibson_kernel",
     "workbench.geometry.cage",
     "workbench.geometry.regions",
+    "workbench.animation.lids",
+    "workbench.animation.brows",
 )
 
 _CODE_DIGEST: bytes | None = None
@@ -192,3 +199,74 @@ def store(key: str, ops) -> None:
     with contextlib.suppress(Exception):
         with atomic_path(_path(key), suffix=".npz") as tmp, open(tmp, "wb") as f:
             np.savez(f, **arrays)
+
+
+def derived(rig, name: str, compute):
+    """``compute(rig)``'s weight corrections, kept on disk beside the rig's entry.
+
+    Parameters
+    ----------
+    rig
+        A :class:`~workbench.animation.rig.Rig` (its ``cache_key`` names the entry;
+        ``None`` computes without the cache).
+    name
+        What is derived (``"lids"``, ``"brows"``): part of the file name.
+    compute
+        ``rig -> tuple of LidCorrection`` (:class:`workbench.animation.lids.LidCorrection`).
+
+    Returns
+    -------
+    tuple of LidCorrection
+        As ``compute`` gives them; a damaged or mismatched file is recomputed and replaced.
+    """
+    base = getattr(rig, "cache_key", None)
+    if base is None or not enabled():
+        return compute(rig)
+    # the weights themselves are in the key: a deformation method's rig keeps its base
+    # rig's cache_key (dataclasses.replace) with other weights
+    W = sp.csr_matrix(rig.W)
+    h = hashlib.blake2b(digest_size=16)
+    _update(h, base, name, W.data, W.indices, W.indptr, W.shape)
+    key = h.hexdigest()
+    path = cache_dir() / f"rig-{base}-{name}-{key}.npz"
+    if path.is_file():
+        try:
+            return _read_corrections(path, key, rig.W.shape)
+        except (OSError, ValueError, KeyError, TypeError, EOFError, zipfile.BadZipFile):
+            with contextlib.suppress(OSError):
+                path.unlink()
+    result = compute(rig)
+    arrays = {"format": np.array(FORMAT), "key": np.array(key), "n": np.array(len(result))}
+    for i, c in enumerate(result):
+        arrays |= {f"{i}_point": np.array(c.point), f"{i}_column": np.array(c.column),
+                   f"{i}_vertices": np.asarray(c.vertices, np.int64),
+                   f"{i}_delta": np.asarray(c.delta, np.float64),
+                   f"{i}_unmet": np.array(c.unmet)}
+        if c.direction is not None:
+            arrays[f"{i}_direction"] = np.asarray(c.direction, np.float64)
+    with contextlib.suppress(Exception):
+        with atomic_path(path, suffix=".npz") as tmp, open(tmp, "wb") as f:
+            np.savez(f, **arrays)
+    return result
+
+
+def _read_corrections(path: Path, key: str, shape: tuple[int, int]):
+    from workbench.animation.lids import LidCorrection
+
+    out = []
+    with np.load(path, allow_pickle=False) as z:
+        if int(z["format"]) != FORMAT or str(z["key"]) != key:
+            raise ValueError("another key or format")
+        for i in range(int(z["n"])):
+            vertices = np.asarray(z[f"{i}_vertices"], np.int64)
+            delta = np.asarray(z[f"{i}_delta"], np.float64)
+            column = int(z[f"{i}_column"])
+            if (vertices.shape != delta.shape or vertices.ndim != 1 or not 0 <= column < shape[1]
+                    or (len(vertices) and not 0 <= vertices.min() <= vertices.max() < shape[0])
+                    or not np.isfinite(delta).all()):
+                raise ValueError("malformed arrays")
+            direction = (np.asarray(z[f"{i}_direction"], np.float64)
+                         if f"{i}_direction" in z else None)
+            out.append(LidCorrection(str(z[f"{i}_point"]), column, vertices, delta,
+                                     int(z[f"{i}_unmet"]), direction=direction))
+    return tuple(out)
