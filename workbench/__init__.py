@@ -10,21 +10,9 @@ loaded on first use so that ``import workbench`` stays cheap::
 
 from __future__ import annotations
 
-import copyreg
 import importlib
-import types
 
 __version__ = "0.1.0"
-
-
-def _read_only(mapping: dict) -> types.MappingProxyType:
-    return types.MappingProxyType(mapping)
-
-
-# Models, rigs and FAPU tables are frozen behind read-only mappings, which pickle does not
-# know; taught here (the package root runs first), so that they can be handed to worker
-# processes (animation frames rendered on a second core, sweeps) as they are.
-copyreg.pickle(types.MappingProxyType, lambda m: (_read_only, (dict(m),)))
 
 _EXPORTS = {
     "FaceModel": "workbench.model",

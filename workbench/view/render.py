@@ -602,7 +602,6 @@ def animate(
     n_frames: int | None = None,
     progress: bool = True,
     antialias: str = "fxaa",
-    renderers: int = 1,
 ) -> Path:
     """Render FAP frames on a rigged model to an MP4 file or a folder of PNGs.
 
@@ -634,9 +633,6 @@ def animate(
     antialias
         One of :data:`FRAME_ANTIALIASING`: ``"fxaa"`` (smoothed edges),
         ``"none"`` (fastest), or ``"msaa"`` (the stills' multisampling, slowest).
-    renderers
-        1: draw every frame here; 2: also in a worker process on the other core
-        (:mod:`workbench.view.renderpool`; the same pictures).
 
     Returns
     -------
@@ -655,16 +651,9 @@ def animate(
         raise WorkbenchError(f"{output}: exists and is not a folder (PNG frames go in a folder)")
     if antialias not in FRAME_ANTIALIASING:
         raise WorkbenchError(f"antialias {antialias!r}: one of {', '.join(FRAME_ANTIALIASING)}")
-    scene = dict(size=tuple(size), view=view, antialias=antialias)
-    pl, draw = frame_scene(rig.model, **scene)
-    worker = None
+    pl, draw = frame_scene(rig.model, tuple(size), view, antialias)
     try:
-        if renderers > 1:
-            from workbench.view.renderpool import FrameWorker
-
-            worker = FrameWorker(rig.model, scene)
-        posed = (rig.pose(frame) for frame in frames)
-        images = draw_all(posed, draw, worker)
+        images = (draw(rig.pose(frame)) for frame in frames)
         with Progress(disable=not progress, transient=True) as bar:
             task = bar.add_task(f"rendering {output.name}", total=n_frames)
             if to_video:
@@ -690,8 +679,6 @@ def animate(
                     interrupts.check()  # a stop signal swallowed on the way replaces nothing
                     _replace_frames(tmp, output)
     finally:
-        if worker is not None:
-            worker.close()
         pl.close()
     return output
 
@@ -701,8 +688,7 @@ def frame_scene(model: FaceModel, size: tuple[int, int], view: str, antialias: s
 
     Returns ``(plotter, draw)``; ``draw(posed)`` puts the vertex positions (by part
     name, model units) in place, renders and returns the (h, w, 3) uint8 image. The
-    camera is fixed on the neutral face. The worker of :mod:`workbench.view.renderpool`
-    draws with the same function, so its frames equal the caller's.
+    camera is fixed on the neutral face.
     """
     pl = make_plotter(size)
     set_frame_antialiasing(pl, antialias)
@@ -717,34 +703,6 @@ def frame_scene(model: FaceModel, size: tuple[int, int], view: str, antialias: s
         return snapshot(pl)
 
     return pl, draw
-
-
-def draw_all(poses: Iterable[dict[str, np.ndarray]], draw, worker=None) -> Iterable[np.ndarray]:
-    """The images of ``poses`` in order, drawn by ``draw`` and, when it can take one, by
-    ``worker`` (a :class:`workbench.view.renderpool.FrameWorker`) on the other core.
-
-    Frames the worker finishes wait here until the ones before them are drawn; frames a
-    failed worker held are drawn by ``draw``.
-    """
-    done: dict[int, np.ndarray] = {}
-    nxt = 0
-    for k, posed in enumerate(poses):
-        if worker is not None and worker.can_take():
-            worker.submit(k, posed)
-        else:
-            done[k] = draw(posed)
-        if worker is not None:
-            done.update(worker.collect())
-            done.update({j: draw(p) for j, p in worker.orphans().items()})
-        while nxt in done:
-            yield done.pop(nxt)
-            nxt += 1
-    while worker is not None and worker.held:
-        done.update(worker.collect(block=True))
-        done.update({j: draw(p) for j, p in worker.orphans().items()})
-    while nxt in done:
-        yield done.pop(nxt)
-        nxt += 1
 
 
 def _overlapped(images: Iterable[np.ndarray], write, advance, depth: int = 4) -> None:
