@@ -32,8 +32,6 @@ these corrections).
 
 from __future__ import annotations
 
-import weakref
-
 import numpy as np
 import scipy.sparse as sp
 
@@ -54,11 +52,10 @@ SQUEEZE = 0.85
 LIDS: tuple[str, str] = ("3.1", "3.2")
 LOWER = 1.0
 
-_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def brow_corrections(rig) -> tuple[LidCorrection, ...]:
-    """The inner brows' weight corrections of ``rig`` (computed once per rig, cached).
+    """The inner brows' weight corrections of ``rig`` (once per rig: :func:`rigcache.derived`).
 
     Parameters
     ----------
@@ -72,14 +69,9 @@ def brow_corrections(rig) -> tuple[LidCorrection, ...]:
         displacement and one for the vertical part (``direction``); none on a model
         without both 4.1 and 4.2 bound to the skin, no vertical one without 3.1 and 3.2.
     """
-    hit = _CACHE.get(rig)
-    if hit is not None:
-        return hit
     from workbench.animation import rigcache
 
-    result = rigcache.derived(rig, "brows", _brow_corrections)  # a solve: kept on disk
-    _CACHE[rig] = result
-    return result
+    return rigcache.derived(rig, "brows", _brow_corrections)  # a solve: kept, also on disk
 
 
 def _brow_corrections(rig) -> tuple[LidCorrection, ...]:

@@ -29,7 +29,6 @@ built; the correction applies to the pose only.
 
 from __future__ import annotations
 
-import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -209,14 +208,13 @@ def _corners(model, lid: np.ndarray) -> tuple[np.ndarray, np.ndarray, sp.csr_mat
     return np.concatenate(Ps), np.concatenate(Ts), sp.vstack(Ms).tocsr()
 
 
-_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def lid_corrections(rig) -> tuple[LidCorrection, ...]:
     """The lid weight corrections of ``rig``, one per lid margin point that moves skin.
 
     Full closure of a lid is its margin point travelling vertically to the other margin
-    point's height. Computed once per rig and cached while it lives.
+    point's height. Computed once per rig, and kept on disk (:func:`rigcache.derived`).
 
     Parameters
     ----------
@@ -228,14 +226,9 @@ def lid_corrections(rig) -> tuple[LidCorrection, ...]:
     tuple of LidCorrection
         Only the points whose weights change.
     """
-    hit = _CACHE.get(rig)
-    if hit is not None:
-        return hit
     from workbench.animation import rigcache
 
-    result = rigcache.derived(rig, "lids", _lid_corrections)  # a solve: kept on disk
-    _CACHE[rig] = result
-    return result
+    return rigcache.derived(rig, "lids", _lid_corrections)  # a solve: kept, also on disk
 
 
 def _lid_corrections(rig) -> tuple[LidCorrection, ...]:

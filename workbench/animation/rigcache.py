@@ -30,6 +30,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import os
+import weakref
 import zipfile
 from pathlib import Path
 
@@ -201,8 +202,13 @@ def store(key: str, ops) -> None:
             np.savez(f, **arrays)
 
 
+#: What :func:`derived` computed, per name, while its rig lives.
+_MEMORY: dict[str, weakref.WeakKeyDictionary] = {}
+
+
 def derived(rig, name: str, compute):
-    """``compute(rig)``'s weight corrections, kept on disk beside the rig's entry.
+    """``compute(rig)``'s weight corrections, computed once per rig and kept on disk
+    beside the rig's entry.
 
     Parameters
     ----------
@@ -219,6 +225,14 @@ def derived(rig, name: str, compute):
     tuple of LidCorrection
         As ``compute`` gives them; a damaged or mismatched file is recomputed and replaced.
     """
+    memory = _MEMORY.setdefault(name, weakref.WeakKeyDictionary())
+    hit = memory.get(rig)
+    if hit is None:
+        hit = memory[rig] = _derived_on_disk(rig, name, compute)
+    return hit
+
+
+def _derived_on_disk(rig, name: str, compute):
     base = getattr(rig, "cache_key", None)
     if base is None or not enabled():
         return compute(rig)
