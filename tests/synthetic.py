@@ -31,3 +31,17 @@ def blob_model(seed: int = 0, n_points: int = 40) -> FaceModel:
     fps.append(FeaturePoint("3.5", "eye_l", int(np.argmax(np.asarray(eye.points)[:, 2]))))
     fps.append(FeaturePoint("7.1", position=(0.0, -60.0, -10.0)))
     return FaceModel(parts, fps, name="blob", units="mm")
+
+
+def grid_strip(nx: int, ny: int, h: float = 1.0, x0: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """A flat ``nx`` x ``ny`` grid of vertices ``h`` apart in the z = 0 plane, x from
+    ``x0``, two triangles a cell wound counter-clockwise seen from +z: ``(V, F)``."""
+    x, y = np.meshgrid(x0 + np.arange(nx) * h, np.arange(ny) * h)
+    V = np.stack([x.ravel(), y.ravel().astype(float), np.zeros(x.size)], axis=1)
+    F = []
+    for j in range(ny - 1):
+        for i in range(nx - 1):
+            a = j * nx + i
+            F += [(a, a + 1, a + nx + 1), (a, a + nx + 1, a + nx)]
+    return V, np.array(F)
+

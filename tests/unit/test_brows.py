@@ -14,20 +14,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.sparse as sp
+from synthetic import grid_strip
 
 from workbench.animation.lids import KEEP, monotone_blocks
 from workbench.geometry.topology import flipped_faces_against
 
 
 def _strip(nx: int = 21, ny: int = 3):
-    x, y = np.meshgrid(np.arange(nx) - (nx - 1) / 2, np.arange(ny))
-    V = np.stack([x.ravel(), y.ravel().astype(float), np.zeros(x.size)], axis=1)
-    F = []
-    for j in range(ny - 1):
-        for i in range(nx - 1):
-            a = j * nx + i
-            F += [(a, a + 1, a + nx + 1), (a, a + nx + 1, a + nx)]
-    return V, np.array(F)
+    return grid_strip(nx, ny, x0=-(nx - 1) / 2)
 
 
 def _squeezed(V, wl, wr, D):

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.sparse as sp
+from synthetic import grid_strip
 
 from workbench.animation.lids import KEEP, correct_lids, lid_corrections, monotone_weights
 from workbench.animation.motion import kinematics, motion
@@ -19,14 +20,7 @@ from workbench.geometry.topology import flipped_faces_against
 
 
 def _strip(nx: int = 6, ny: int = 9, h: float = 1.0):
-    x, y = np.meshgrid(np.arange(nx) * h, np.arange(ny) * h)
-    V = np.stack([x.ravel(), y.ravel(), np.zeros(x.size)], axis=1)
-    F = []
-    for j in range(ny - 1):
-        for i in range(nx - 1):
-            a = j * nx + i
-            F += [(a, a + 1, a + nx + 1), (a, a + nx + 1, a + nx)]
-    return V, np.array(F)
+    return grid_strip(nx, ny, h)
 
 
 def test_a_steep_ramp_folds_and_the_corrected_weights_do_not():
