@@ -10,6 +10,7 @@ conftest.py.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import os
 import time
@@ -24,16 +25,28 @@ REPO = Path(__file__).resolve().parents[2]
 PAGE_TIMEOUT_MS = 60_000
 
 
-def workbench_page(browser, url: str):
+def workbench_page(browser, url: str, size: tuple[int, int] = (1280, 800),
+                   errors: list[str] | None = None):
     """Generator behind the ``page`` fixtures: a fresh page on the workbench at ``url`` in a
-    new browser context, with the first picture drawn; the context closes afterwards."""
-    context = browser.new_context(viewport={"width": 1280, "height": 800}, accept_downloads=True)
-    pg = context.new_page()
-    pg.set_default_timeout(PAGE_TIMEOUT_MS)
-    goto_workbench(pg, url)
-    wait_for_picture(pg)
-    yield pg
-    context.close()
+    new browser context of ``size``, with the first picture drawn; the context closes
+    afterwards. ``errors``, if given, collects the page's errors from before its load
+    (:func:`record_errors`)."""
+    context = browser.new_context(viewport={"width": size[0], "height": size[1]},
+                                  accept_downloads=True)
+    try:
+        pg = context.new_page()
+        pg.set_default_timeout(PAGE_TIMEOUT_MS)
+        if errors is not None:
+            record_errors(pg, into=errors)
+        goto_workbench(pg, url)
+        wait_for_picture(pg)
+        yield pg
+    finally:
+        context.close()
+
+
+#: ``with open_page(browser, url, size, errors) as pg:`` - :func:`workbench_page` as a block.
+open_page = contextlib.contextmanager(workbench_page)
 
 
 def view_image(page) -> np.ndarray:
@@ -67,11 +80,12 @@ def goto_workbench(page, url: str) -> None:
     poll(page, admitted, "the workbench to be free (the previous browser to disconnect)")
 
 
-def record_errors(page) -> list[str]:
+def record_errors(page, into: list[str] | None = None) -> list[str]:
     """Start recording what a page must not produce: console errors, uncaught exceptions and
-    HTTP errors; returns the list it fills. The "in use" refusal (503) while the previous
-    test's browser still counts as connected is not counted (goto_workbench tries again)."""
-    errors: list[str] = []
+    HTTP errors; returns the list it fills (``into``, or a new one). The "in use" refusal
+    (503) while the previous test's browser still counts as connected is not counted
+    (goto_workbench tries again)."""
+    errors: list[str] = [] if into is None else into
 
     def console(m) -> None:
         if m.type == "error" and "status of 503" not in m.text:

@@ -19,7 +19,7 @@ from browsing import (
     docs_screenshot,
     goto_workbench,
     image_difference,
-    record_errors,
+    open_page,
     show_posed_model,
     view_image,
     wait_for_change,
@@ -240,13 +240,8 @@ def test_a_page_load_and_a_select_menu_log_no_errors(browser, server_url):
     """Issue 18 item 10: no console error on a page load (no "ResizeObserver loop", which a
     select menu as wide as the page set off, and no 405 for the trame client's launcher
     request), nor when the plugin menu opens and a plugin is chosen."""
-    context = browser.new_context(viewport={"width": 1280, "height": 800})
-    try:
-        pg = context.new_page()
-        pg.set_default_timeout(PAGE_TIMEOUT_MS)
-        errors = record_errors(pg)
-        goto_workbench(pg, server_url)
-        wait_for_picture(pg)
+    errors: list[str] = []
+    with open_page(browser, server_url, (1280, 800), errors) as pg:
         assert not errors, errors
         before = show_posed_model(pg)
         choose(pg, "plugin-select", "(sibson-weights)")
@@ -254,5 +249,3 @@ def test_a_page_load_and_a_select_menu_log_no_errors(browser, server_url):
         choose(pg, "plugin-select", "posed model")
         wait_for_change(pg, after)
         assert not errors, errors
-    finally:
-        context.close()

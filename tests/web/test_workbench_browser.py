@@ -18,10 +18,9 @@ from browsing import (
     PAGE_TIMEOUT_MS,
     choose,
     docs_screenshot,
-    goto_workbench,
     image_difference,
+    open_page,
     poll,
-    record_errors,
     view_image,
     wait_for_change,
     wait_for_picture,
@@ -243,14 +242,10 @@ def test_a_page_load_logs_no_errors(browser, server_url, page):
     is answered: no 405; no "ResizeObserver loop"); checked at 800x600 on a second page after
     the module's one left (test_browser.py checks 1280x800 and a select menu)."""
     page.context.close()
-    context = browser.new_context(viewport={"width": 800, "height": 600})
-    try:
-        pg = context.new_page()
-        pg.set_default_timeout(PAGE_TIMEOUT_MS)
-        errors = record_errors(pg)
-        goto_workbench(pg, server_url)
-        wait_for_picture(pg)
+    errors: list[str] = []
+    with open_page(browser, server_url, (800, 600), errors) as pg:
         assert not errors, errors
+
         # a narrow window starts with the right panel folded: the view keeps its share
         def right_x():
             box = pg.locator("#right-panel").bounding_box()
@@ -262,5 +257,3 @@ def test_a_page_load_logs_no_errors(browser, server_url, page):
         assert pg.locator("#left-panel").bounding_box()["x"] == 0  # the left one stays
         pg.locator("#right-toggle").click()  # and the user opens it again
         poll(pg, lambda: True if right_x() < 800 else None, "the right panel to open")
-    finally:
-        context.close()
