@@ -50,7 +50,7 @@ def lid_figure(model) -> Path:
     # patches must hold while posing too: Rig.pose looks these up when it runs)
     with mock.patch.object(rig_module, "with_eye_corners", lambda m: m), \
             mock.patch.object(rig_module, "carry_followers", lambda m, out, h: out), \
-            mock.patch.object(rig_module, "correct_lids", lambda r, out, d, h=None: out):
+            mock.patch.object(rig_module, "correct_lids", lambda r, out, d, h=None, corrections=None: out):
         before = rig_module.build_rig(model).pose(LID)
     after = rig_module.build_rig(model).pose(LID)
     pl = render.make_plotter((1200, 560), shape=(1, 2))
@@ -59,12 +59,7 @@ def lid_figure(model) -> Path:
                                             ("after: corners from the eye opening", after))):
             pl.subplot(0, c)
             render.add_model(pl, model, vertices=posed, textures=True)
-            skin = model.skin
-            flipped = flipped_faces_against(skin.vertices, posed[skin.name], skin.faces)
-            if len(flipped):
-                cells = np.hstack([np.full((len(flipped), 1), 3), skin.faces[flipped]])
-                bad = pv.PolyData(posed[skin.name] + 0.0, cells.ravel())
-                pl.add_mesh(bad, color="red", show_edges=True, line_width=1.5)
+            _mark_folds(pl, model, posed, [model.skin.name])
             n = sum(ch.flipped_triangles for ch in pose_changes(model, posed).values())
             pl.add_text(f"{title}\nsong, close_t_l_eyelid = 512: {n} flipped triangles",
                         position="upper_left", font_size=10, color="black")
@@ -74,11 +69,22 @@ def lid_figure(model) -> Path:
         pl.close()
 
 
+def _mark_folds(pl, model, posed, names) -> None:
+    """Draw the triangles of the parts ``names`` that ``posed`` turns over, in red."""
+    for name in names:
+        part = model.parts[name]
+        flipped = flipped_faces_against(part.vertices, posed[name], part.faces)
+        if len(flipped):
+            cells = np.hstack([np.full((len(flipped), 1), 3), part.faces[flipped]])
+            bad = pv.PolyData(posed[name] + 0.0, cells.ravel())
+            pl.add_mesh(bad, color="red", show_edges=True, line_width=1.5)
+
+
 def shut_lid_figure(model) -> Path:
     """Before / after pictures of the fully shut lid on song (the lid weights' correction)."""
     shut = {"close_t_l_eyelid": 1024}
     rig = rig_module.build_rig(model)
-    with mock.patch.object(rig_module, "correct_lids", lambda r, out, d, h=None: out):
+    with mock.patch.object(rig_module, "correct_lids", lambda r, out, d, h=None, corrections=None: out):
         before = rig.pose(shut)
     after = rig.pose(shut)
     pl = render.make_plotter((1200, 560), shape=(1, 2))
@@ -87,13 +93,7 @@ def shut_lid_figure(model) -> Path:
                                             ("after: lid weights kept monotone", after))):
             pl.subplot(0, c)
             render.add_model(pl, model, vertices=posed, textures=True)
-            for name in (model.skin.name, *LASHES):
-                part = model.parts[name]
-                flipped = flipped_faces_against(part.vertices, posed[name], part.faces)
-                if len(flipped):
-                    cells = np.hstack([np.full((len(flipped), 1), 3), part.faces[flipped]])
-                    bad = pv.PolyData(posed[name] + 0.0, cells.ravel())
-                    pl.add_mesh(bad, color="red", show_edges=True, line_width=1.5)
+            _mark_folds(pl, model, posed, [model.skin.name, *LASHES])
             n = sum(ch.flipped_triangles for ch in pose_changes(model, posed).values())
             pl.add_text(f"{title}\nsong, close_t_l_eyelid = 1024: {n} flipped triangles",
                         position="upper_left", font_size=10, color="black")
