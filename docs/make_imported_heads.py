@@ -50,7 +50,7 @@ def lid_figure(model) -> Path:
     # patches must hold while posing too: Rig.pose looks these up when it runs)
     with mock.patch.object(rig_module, "with_eye_corners", lambda m: m), \
             mock.patch.object(rig_module, "carry_followers", lambda m, out, h: out), \
-            mock.patch.object(rig_module, "correct_lids", lambda r, out, d, h=None, corrections=None: out):
+            mock.patch.object(rig_module, "correct_lids", _uncorrected):
         before = rig_module.build_rig(model).pose(LID)
     after = rig_module.build_rig(model).pose(LID)
     pl = render.make_plotter((1200, 560), shape=(1, 2))
@@ -69,6 +69,11 @@ def lid_figure(model) -> Path:
         pl.close()
 
 
+def _uncorrected(rig, posed, displacement, head=None, corrections=None):
+    """Stands in for ``rig.correct_lids`` in the "before" pictures: no weight correction."""
+    return posed
+
+
 def _mark_folds(pl, model, posed, names) -> None:
     """Draw the triangles of the parts ``names`` that ``posed`` turns over, in red."""
     for name in names:
@@ -84,7 +89,7 @@ def shut_lid_figure(model) -> Path:
     """Before / after pictures of the fully shut lid on song (the lid weights' correction)."""
     shut = {"close_t_l_eyelid": 1024}
     rig = rig_module.build_rig(model)
-    with mock.patch.object(rig_module, "correct_lids", lambda r, out, d, h=None, corrections=None: out):
+    with mock.patch.object(rig_module, "correct_lids", _uncorrected):
         before = rig.pose(shut)
     after = rig.pose(shut)
     pl = render.make_plotter((1200, 560), shape=(1, 2))
