@@ -53,18 +53,25 @@ def lid_figure(model) -> Path:
             mock.patch.object(rig_module, "correct_lids", _uncorrected):
         before = rig_module.build_rig(model).pose(LID)
     after = rig_module.build_rig(model).pose(LID)
+    return _before_after(model, [("before: no eye corners, lashes stay", before),
+                                 ("after: corners from the eye opening", after)],
+                         [model.skin.name], "close_t_l_eyelid = 512", "heads-lids.png")
+
+
+def _before_after(model, panels, marked, what: str, name: str) -> Path:
+    """Two poses of song's left eye side by side, folds of the ``marked`` parts in red,
+    each titled with its flipped-triangle count; written as ``img/NAME``."""
     pl = render.make_plotter((1200, 560), shape=(1, 2))
     try:
-        for c, (title, posed) in enumerate((("before: no eye corners, lashes stay", before),
-                                            ("after: corners from the eye opening", after))):
+        for c, (title, posed) in enumerate(panels):
             pl.subplot(0, c)
             render.add_model(pl, model, vertices=posed, textures=True)
-            _mark_folds(pl, model, posed, [model.skin.name])
+            _mark_folds(pl, model, posed, marked)
             n = sum(ch.flipped_triangles for ch in pose_changes(model, posed).values())
-            pl.add_text(f"{title}\nsong, close_t_l_eyelid = 512: {n} flipped triangles",
+            pl.add_text(f"{title}\nsong, {what}: {n} flipped triangles",
                         position="upper_left", font_size=10, color="black")
             _eye_camera(pl, model)
-        return render.write_png(render.snapshot(pl), HERE / "img" / "heads-lids.png")
+        return render.write_png(render.snapshot(pl), HERE / "img" / name)
     finally:
         pl.close()
 
@@ -92,20 +99,10 @@ def shut_lid_figure(model) -> Path:
     with mock.patch.object(rig_module, "correct_lids", _uncorrected):
         before = rig.pose(shut)
     after = rig.pose(shut)
-    pl = render.make_plotter((1200, 560), shape=(1, 2))
-    try:
-        for c, (title, posed) in enumerate((("before: the rig's lid weights", before),
-                                            ("after: lid weights kept monotone", after))):
-            pl.subplot(0, c)
-            render.add_model(pl, model, vertices=posed, textures=True)
-            _mark_folds(pl, model, posed, [model.skin.name, *LASHES])
-            n = sum(ch.flipped_triangles for ch in pose_changes(model, posed).values())
-            pl.add_text(f"{title}\nsong, close_t_l_eyelid = 1024: {n} flipped triangles",
-                        position="upper_left", font_size=10, color="black")
-            _eye_camera(pl, model)
-        return render.write_png(render.snapshot(pl), HERE / "img" / "heads-lids-shut.png")
-    finally:
-        pl.close()
+    return _before_after(model, [("before: the rig's lid weights", before),
+                                 ("after: lid weights kept monotone", after)],
+                         [model.skin.name, *LASHES], "close_t_l_eyelid = 1024",
+                         "heads-lids-shut.png")
 
 
 def texture_figure(model) -> Path:

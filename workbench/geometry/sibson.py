@@ -103,14 +103,7 @@ def triangulate(sites: np.ndarray) -> Delaunay:
     p = _as_points(sites, "sites")
     if len(p) < 4:
         raise WorkbenchError(f"sites: need at least 4 points in 3D, got {len(p)}")
-    diag = float(np.linalg.norm(p.max(axis=0) - p.min(axis=0)))
-    pairs = cKDTree(p).query_pairs(DUPLICATE_TOLERANCE * diag, output_type="ndarray")
-    if len(pairs):
-        i, j = sorted(int(v) for v in pairs[0])
-        raise WorkbenchError(
-            f"sites: sites {i} and {j} coincide (distance "
-            f"{np.linalg.norm(p[i] - p[j]):.3g}); {len(pairs)} such pairs"
-        )
+    _check_distinct(p)
     return _qhull(p)
 
 

@@ -570,7 +570,7 @@ def layer_image(
 
 # -- animation -----------------------------------------------------------------
 
-#: Anti-aliasing of animation frames, cheapest last but one.
+#: Anti-aliasing of animation frames: the default first, then the fastest, then the stills'.
 FRAME_ANTIALIASING = ("fxaa", "none", "msaa")
 
 
