@@ -17,7 +17,6 @@ Views
 
 from __future__ import annotations
 
-import functools
 import os
 from collections.abc import Iterable
 from pathlib import Path
@@ -29,6 +28,7 @@ from workbench.atomic import atomic_path, temporary_folder
 from workbench.errors import WorkbenchError
 from workbench.model import FaceModel, Part
 from workbench.view.meshes import part_to_polydata
+from workbench.view.normals import set_point_normals
 from workbench.view.textures import part_texture, set_part_points, textured_polydata
 
 # VTK otherwise tries an X display first and logs "bad X server connection". Set here
@@ -145,34 +145,34 @@ def add_model(
             mesh.point_data.active_scalars_name = "scalars"
         elif image is None and "rgb" in mesh.point_data:
             mesh.point_data.active_scalars_name = "rgb"
-        shaded = smooth_normals(mesh)
+        smooth_normals(mesh)
         kw = dict(smooth_shading=True, specular=0.15, specular_power=12.0, opacity=opacity)
         if part.role == "skin" and skin_scalars is not None:
-            actor = pl.add_mesh(shaded, scalars="scalars", **kw, **scalar_kw)
+            actor = pl.add_mesh(mesh, scalars="scalars", **kw, **scalar_kw)
         elif image is not None:
-            actor = pl.add_mesh(shaded, texture=image, color="white", **kw)
+            actor = pl.add_mesh(mesh, texture=image, color="white", **kw)
         elif "rgb" in mesh.point_data:
-            actor = pl.add_mesh(shaded, scalars="rgb", rgb=True, **kw)
+            actor = pl.add_mesh(mesh, scalars="rgb", rgb=True, **kw)
         else:
-            actor = pl.add_mesh(shaded, color=part_color(part), **kw)
+            actor = pl.add_mesh(mesh, color=part_color(part), **kw)
         if part.role == "skin" and faces_outward(part):
             draw_inside_as_cavity(actor)
-        _draw_natively(actor, shaded)
+        _draw_natively(actor, mesh)
         meshes[part.name] = mesh
     return meshes
 
 
-def _draw_natively(actor, shaded) -> None:
-    """Feed ``actor``'s mapper straight from the native normals filter ``shaded``.
+def _draw_natively(actor, mesh: pv.PolyData) -> None:
+    """Feed ``actor``'s mapper straight from ``mesh`` (which carries its own normals).
 
     ``add_mesh`` puts PyVista's Python stages (smooth shading, active scalars) between
-    the filter and the mapper; they re-run in Python on every frame that moves the
+    the mesh and the mapper; they re-run in Python on every frame that moves the
     points, for each part (a fifth of an animation frame), while all they do once the
-    mapper is set up is pass the filter's output on. The mapper keeps the colour
-    settings ``add_mesh`` gave it, and colours by the input's active scalars, which
-    the filter passes on (:func:`add_model` makes the coloured array the active one).
+    mapper is set up is pass the mesh on. The mapper keeps the colour settings
+    ``add_mesh`` gave it, and colours by the mesh's active scalars (:func:`add_model`
+    makes the coloured array the active one).
     """
-    actor.GetMapper().SetInputConnection(shaded.GetOutputPort())
+    actor.GetMapper().SetInputData(mesh)
 
 
 def draw_inside_as_cavity(actor) -> None:
@@ -200,47 +200,36 @@ def draw_inside_as_cavity(actor) -> None:
         "//VTK::TCoord::Impl", True, "if (gl_FrontFacing) {\n//VTK::TCoord::Impl\n}\n", False)
 
 
-def smooth_normals(mesh: pv.PolyData):
-    """A native point-normals filter on ``mesh``: what smooth shading draws from.
+def smooth_normals(mesh: pv.PolyData) -> pv.PolyData:
+    """Give ``mesh`` the point normals smooth shading draws from; returns ``mesh``.
 
-    PyVista's smooth shading recomputes the normals in a Python algorithm each time
-    the points change (half of an animation frame's time); this VTK filter does the
-    same computation as :meth:`pyvista.PolyData.compute_normals` (no cell normals,
-    no splitting, consistent winding, non-manifold traversal) in C++, and PyVista's
-    stage then passes its normals through. Give the filter to ``add_mesh`` in place
-    of the mesh: it re-executes when the mesh's points are set, and one filter can
-    feed several actors (the skin and its cavity).
+    The normals are :func:`workbench.view.normals.vertex_normals` (what
+    :meth:`pyvista.PolyData.compute_normals` gives without splitting), kept on the mesh
+    as its active normals; :func:`workbench.view.textures.set_part_points` recomputes
+    them when it moves the mesh. That replaces PyVista's Python stage and VTK's
+    ``vtkPolyDataNormals`` on every frame, which walk the cell links again each time
+    (a fifth of an animation frame, then another fifth).
 
-    Making the winding consistent depends on the triangles only, never on the
-    positions, so it is done once here: ``mesh``'s triangles are replaced by the
-    consistently wound ones (the same triangles when they already were, as on
-    the generated faces), and the per-frame filter skips that traversal, which
-    was three quarters of its time.
+    The normals follow the triangles' winding, so the winding is made consistent once
+    here, by ``vtkPolyDataNormals``'s traversal: ``mesh``'s triangles are replaced by the
+    consistently wound ones (the same triangles when they already were, as on the
+    generated faces).
     """
-    once = _normals_filter(consistency=True)
+    from vtkmodules.vtkFiltersCore import vtkPolyDataNormals
+
+    once = vtkPolyDataNormals()
+    once.ComputeCellNormalsOff()
+    once.SplittingOff()
+    once.ConsistencyOn()
+    once.NonManifoldTraversalOn()
+    once.AutoOrientNormalsOff()
     once.SetInputData(mesh)
     once.Update()
     mesh.SetPolys(once.GetOutput().GetPolys())
-    alg = _normals_filter(consistency=False)
-    alg.SetInputData(mesh)
-    return alg
+    set_point_normals(mesh)
+    return mesh
 
 
-def _normals_filter(consistency: bool):
-    from vtkmodules.vtkFiltersCore import vtkPolyDataNormals
-
-    alg = vtkPolyDataNormals()
-    alg.ComputeCellNormalsOff()
-    alg.ComputePointNormalsOn()
-    alg.SplittingOff()
-    alg.SetConsistency(consistency)
-    alg.NonManifoldTraversalOn()
-    alg.AutoOrientNormalsOff()
-    alg.FlipNormalsOff()
-    return alg
-
-
-@functools.lru_cache(maxsize=32)
 def faces_outward(part: Part) -> bool:
     """Whether ``part``'s triangles are wound with their normals pointing out of it.
 

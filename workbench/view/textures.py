@@ -25,6 +25,7 @@ import numpy as np
 import pyvista as pv
 
 from workbench.model import Part
+from workbench.view.normals import set_point_normals
 
 __all__ = ["VERTEX_INDEX", "texture_image", "textured_polydata", "set_part_points",
            "part_texture"]
@@ -102,8 +103,11 @@ def textured_polydata(part: Part, vertices: np.ndarray | None = None) -> pv.Poly
 
 
 def set_part_points(mesh: pv.PolyData, vertices: np.ndarray) -> None:
-    """Move a part's mesh to new vertex positions, split (textured) or not."""
+    """Move a part's mesh to new vertex positions, split (textured) or not; a mesh drawn
+    smooth (with point normals) gets its normals recomputed for them."""
     if VERTEX_INDEX in mesh.field_data:
         mesh.points = np.asarray(vertices)[np.asarray(mesh.field_data[VERTEX_INDEX])]
     else:
         mesh.points = vertices
+    if mesh.GetPointData().GetNormals() is not None:
+        set_point_normals(mesh)
