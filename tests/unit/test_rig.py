@@ -407,7 +407,9 @@ def test_displacement_gradient_at_the_border_shrinks_with_the_mesh(fine):
 def test_displacement_is_continuous_at_the_border(fine):
     """The same bound on displacements: lift the cheek by 300 ENS units."""
     d = 300 * fine.kinematics.fapu.unit("ENS")
-    moved = np.linalg.norm(fine.pose({41: 300})["skin"] - fine.model.skin.vertices, axis=1)
+    # the method's own field (W d): the fold guard repairs the fold this lift makes
+    posed = fine.pose({41: 300}, untangle=False)["skin"]
+    moved = np.linalg.norm(posed - fine.model.skin.vertices, axis=1)
     jump, _ = border_jumps(fine, "5.3")
     w = fine.weights("5.3")
     np.testing.assert_allclose(moved, w * d, rtol=1e-12, atol=1e-12)

@@ -36,6 +36,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from workbench.animation.lids import LidCorrection, _corners, monotone_blocks
+from workbench.animation.motion import BROWS_MEET
 from workbench.errors import FeaturePointError
 
 __all__ = ["BROWS", "brow_corrections"]
@@ -44,8 +45,9 @@ __all__ = ["BROWS", "brow_corrections"]
 BROWS: tuple[str, str] = ("4.1", "4.2")
 #: How far the squeeze is kept from folding: the inner brows brought this fraction of the
 #: way to the midline (both at once; jag asks 0.76 of it on generic-b, 7_basic_emotion
-#: 0.78). All the way would crush the skin between them to nothing.
-SQUEEZE = 0.85
+#: 0.78). All the way would crush the skin between them to nothing; the motion stops the
+#: brows there (:data:`workbench.animation.motion.BROWS_MEET`).
+SQUEEZE = BROWS_MEET
 
 #: The upper lid margins below the inner brows, and the fraction of the height between
 #: brow and lid that the brows are kept from folding when lowered (or raised as far).

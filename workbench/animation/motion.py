@@ -24,7 +24,10 @@ Translations (FAPs 3-22, 31-46, 51-68)
     off. Eyelids 19-22 move 3.1-3.4 vertically in IRISD; a lid margin never passes the
     other lid's margin: when a frame asks for more than the opening between them (above
     1024 IRISD for one lid alone on a neutral face whose IRISD0 is the opening), both stop
-    where they meet, each having moved at its own pace (:func:`lids_meet`).
+    where they meet, each having moved at its own pace (:func:`lids_meet`). The inner
+    brows 4.1/4.2 squeezed towards each other (37, 38) stop likewise at
+    :data:`BROWS_MEET` of the way to the middle between them (:func:`brows_meet`): the
+    skin between two brows cannot shrink to nothing, nor can they pass each other.
 Jaw (3, 14, 15)
     They move 2.1 and, by the same amount, the other skin points on the jaw
     bone: 2.10 (chin boss; FAP 18 adds on top), 2.11 and 2.12 (chin corners),
@@ -101,6 +104,7 @@ __all__ = [
     "complete_lip_pairs",
     "frame_values",
     "kinematics",
+    "brows_meet",
     "lids_meet",
     "motion",
     "rotation_matrix",
@@ -120,6 +124,12 @@ TONGUE_ROLL = 47
 #: (upper, lower) lid margin points of each eye: they stop where they meet
 #: (:func:`lids_meet`).
 LID_PAIRS = (("3.1", "3.3"), ("3.2", "3.4"))
+#: The inner brow points (left, right) that the squeezes 37/38 move towards each other,
+#: and the fraction of the way to the middle between them where they stop
+#: (:func:`brows_meet`; Crystal TTVS ``interpolation_emot.fap`` asks for 1.45 of it on
+#: generic-b, VREng ``jag.fap`` 0.76).
+BROW_PAIR = ("4.1", "4.2")
+BROWS_MEET = 0.85
 #: Part roles whose vertices the rig deforms (the others move rigidly).
 DEFORMABLE_ROLES = ("skin", "tongue")
 #: Part roles that follow the jaw rigidly.
@@ -525,6 +535,34 @@ def lids_meet(kin: Kinematics, D: np.ndarray) -> None:
             D[j, 1] = b * t
 
 
+def brows_meet(kin: Kinematics, D: np.ndarray) -> None:
+    """Stop the inner brows squeezed towards each other at :data:`BROWS_MEET` of the way
+    to the middle between them (in place).
+
+    With ``g`` the neutral horizontal distance of 4.1 from 4.2 and ``a``, ``b`` their
+    travels towards each other in ``D``: when ``a + b > BROWS_MEET g`` both horizontal
+    travels are scaled by ``BROWS_MEET g / (a + b)`` (each keeps its own pace, as the lid
+    margins do in :func:`lids_meet`). Other components and points are left alone.
+
+    Parameters
+    ----------
+    kin
+        The model's kinematics.
+    D
+        (K, 3) feature-point displacements, model units; changed in place.
+    """
+    i, j = kin._index.get(BROW_PAIR[0]), kin._index.get(BROW_PAIR[1])
+    if i is None or j is None:
+        return
+    g = float(kin.positions[i, 0] - kin.positions[j, 0])
+    s = 1.0 if g > 0 else -1.0  # +x is the face's left: 4.1 lies on the + side
+    g, a, b = abs(g), -s * float(D[i, 0]), s * float(D[j, 0])
+    if g > 0 and a + b > BROWS_MEET * g:
+        t = BROWS_MEET * g / (a + b)
+        D[i, 0] *= t
+        D[j, 0] *= t
+
+
 def motion(kin: Kinematics, values: FapFrame | np.ndarray | Mapping[int | str, float]
            ) -> Motion:
     """Turn FAP values into a :class:`Motion` of a model.
@@ -600,6 +638,8 @@ def motion(kin: Kinematics, values: FapFrame | np.ndarray | Mapping[int | str, f
 
     if v[19] or v[20] or v[21] or v[22]:
         lids_meet(kin, D)
+    if v[37] or v[38]:
+        brows_meet(kin, D)
     D.setflags(write=False)
     v.setflags(write=False)
     return Motion(

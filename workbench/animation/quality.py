@@ -22,7 +22,8 @@ import numpy as np
 from workbench.geometry.topology import flipped_faces_against
 from workbench.model import FaceModel
 
-__all__ = ["MOVE_TOLERANCE", "TURN_TOLERANCE", "PartChange", "best_rotation", "pose_changes"]
+__all__ = ["MOVE_TOLERANCE", "TURN_TOLERANCE", "PartChange", "best_rotation", "flipped",
+           "pose_changes", "repaired_triangles"]
 
 #: A vertex counts as moved when it moved farther than this fraction of the face size
 #: (rounding in the compiled pose leaves displacements of ~1e-15 model units).
@@ -95,13 +96,48 @@ def pose_changes(model: FaceModel, posed: Mapping[str, np.ndarray]) -> dict[str,
     for name, part in model.parts.items():
         V1 = np.asarray(posed.get(name, part.vertices), np.float64)
         d = np.linalg.norm(V1 - part.vertices, axis=1)
-        V0 = part.vertices
-        flipped = flipped_faces_against(V0, V1, part.faces)
-        if len(flipped) and len(V0) >= 3:
-            R = best_rotation(V0, V1)
-            if np.arccos(np.clip(0.5 * (np.trace(R) - 1.0), -1.0, 1.0)) > TURN_TOLERANCE:
-                # the part turned: compare with the neutral turned as it did
-                flipped = flipped_faces_against(V0 @ R.T, V1, part.faces)
-        out[name] = PartChange(int(len(flipped)), int((d > tol).sum()),
-                               float(d.max(initial=0.0)))
+        out[name] = PartChange(int(len(flipped(part.vertices, V1, part.faces))),
+                               int((d > tol).sum()), float(d.max(initial=0.0)))
+    return out
+
+
+def flipped(V0: np.ndarray, V1: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Indices of the triangles of a part flipped from ``V0`` (neutral) to ``V1`` (posed),
+    the neutral turned as the part turned when that exceeds :data:`TURN_TOLERANCE`."""
+    V0 = np.asarray(V0, np.float64)
+    V1 = np.asarray(V1, np.float64)
+    out = flipped_faces_against(V0, V1, faces)
+    if len(out) and len(V0) >= 3:
+        R = best_rotation(V0, V1)
+        if np.arccos(np.clip(0.5 * (np.trace(R) - 1.0), -1.0, 1.0)) > TURN_TOLERANCE:
+            # the part turned: compare with the neutral turned as it did
+            out = flipped_faces_against(V0 @ R.T, V1, faces)
+    return out
+
+
+def repaired_triangles(model: FaceModel, raw: Mapping[str, np.ndarray],
+                       guarded: Mapping[str, np.ndarray]) -> dict[str, int]:
+    """Per part, the triangles flipped in the ``raw`` pose that are not in ``guarded``.
+
+    Parameters
+    ----------
+    model
+        The neutral face.
+    raw, guarded
+        Part name -> posed positions without and with the fold guard
+        (``Rig.pose(..., untangle=False)`` and ``Rig.pose(...)``), model units.
+
+    Returns
+    -------
+    dict
+        Part name -> count, in model order (0 for a part the guard left alone).
+    """
+    out: dict[str, int] = {}
+    for name, part in model.parts.items():
+        a, b = raw.get(name, part.vertices), guarded.get(name, part.vertices)
+        if a is b:
+            out[name] = 0
+            continue
+        out[name] = int(len(np.setdiff1d(flipped(part.vertices, a, part.faces),
+                                         flipped(part.vertices, b, part.faces))))
     return out

@@ -34,6 +34,7 @@ import scipy.sparse as sp
 from workbench.animation import influence as steps
 from workbench.animation.brows import brow_corrections
 from workbench.animation.fap import FapFrame
+from workbench.animation.foldguard import guard_pose
 from workbench.animation.followers import carry_followers
 from workbench.animation.influence import (  # noqa: F401 - the method's constants, also here
     COMPETITORS,
@@ -150,6 +151,10 @@ class Rig:
         The rig's key in :mod:`workbench.animation.rigcache` (``None``: not built by
         :func:`build_rig`); what is derived from the rig once (the lid and brow weight
         corrections) is kept on disk under it too.
+    untangle
+        The default of :meth:`pose`'s ``untangle``: repair the triangles a pose turns
+        over (:mod:`workbench.animation.foldguard`). ``dataclasses.replace(rig,
+        untangle=False)`` gives a rig whose poses are the method's own.
     """
 
     model: FaceModel
@@ -164,6 +169,7 @@ class Rig:
     notes: tuple[str, ...] = ()
     sites: np.ndarray | None = None
     cache_key: str | None = None
+    untangle: bool = True
     _pupils: Mapping[str, tuple[np.ndarray, np.ndarray, float]] = field(
         repr=False, default_factory=dict)
     # Column-major copies of the operators for the compiled pose (see _deform).
@@ -193,7 +199,7 @@ class Rig:
 
     # -- posing --------------------------------------------------------------
     def pose(self, x: FapFrame | Motion | np.ndarray | Mapping[int | str, float],
-             head: bool = True) -> dict[str, np.ndarray]:
+             head: bool = True, untangle: bool | None = None) -> dict[str, np.ndarray]:
         """Vertex positions of every part for one frame.
 
         Parameters
@@ -207,6 +213,10 @@ class Rig:
             Apply the head rotation (FAPs 48-50). ``False`` returns positions in
             the head frame, for a renderer that applies ``Motion.head`` as the
             actor's transform instead of touching every vertex.
+        untangle
+            Repair the skin and tongue triangles the frame turns over, feature points
+            pinned (:func:`workbench.animation.foldguard.guard_pose`); ``None``: the
+            rig's :attr:`untangle`. ``False`` gives the method's raw displacement.
 
         Returns
         -------
@@ -221,11 +231,14 @@ class Rig:
         skin = self.model.skin.name
         tongue = self.tongue[0] if self.tongue is not None else None
         out: dict[str, np.ndarray] = {}
+        turned: dict[str, np.ndarray] = {}  # the rigid transform each part got
         for name, part in self.model.parts.items():
             V = part.vertices
             T = m.transforms.get(name)
             if H is not None:
                 T = H if T is None else H @ T
+            if T is not None:
+                turned[name] = T
             W = self.W if name == skin else self.tongue[1] if name == tongue else None
             if moving and W is not None and name not in m.pupil_dilation:
                 # Deformation and rigid transform in one compiled kernel.
@@ -249,6 +262,9 @@ class Rig:
         out = correct_lids(self, out, D, H)
         # inner brows squeeze and lower without folding (workbench.animation.brows)
         out = correct_lids(self, out, D, H, brow_corrections(self))
+        if self.untangle if untangle is None else untangle:
+            # what still folds in this frame is repaired locally (workbench.animation.foldguard)
+            out = guard_pose(self, out, turned)[0]
         # parts resting on the skin (eyelashes) are carried along by it
         return carry_followers(self.model, out, H)
 

@@ -27,7 +27,7 @@ from workbench.cli.core import (
     print_json,
     size_of,
 )
-from workbench.cli.options import RigidOpt
+from workbench.cli.options import NoUntangleOpt, RigidOpt
 from workbench.errors import WorkbenchError
 
 
@@ -72,11 +72,13 @@ def pose(
     view: ViewOpt = View.front,
     report: Annotated[
         Path | None,
-        typer.Option("--report", help="Write per-part flipped triangles, moved vertices and "
-                     "largest displacement (model units) as JSON."),
+        typer.Option("--report", help="Write per-part flipped triangles, moved vertices, "
+                     "largest displacement (model units) and triangles the fold guard "
+                     "repaired as JSON."),
     ] = None,
     method: MethodOpt = "workbench",
     rigid: RigidOpt = None,
+    no_untangle: NoUntangleOpt = False,
 ) -> None:
     """Pose a model with FAP values and render it (e.g. --fap open_jaw=512)."""
     from workbench import mpeg4
@@ -90,13 +92,14 @@ def pose(
     frame = _frame_from_options(fap or [], viseme, expression)
     rig = build_method_rig(m, method)
     mot = rig.motion(frame)
-    posed = rig.pose(mot)
+    posed = rig.pose(mot, untangle=not no_untangle)
     render_model(m, output, size=wh, view=view.value, vertices=posed)
     for n in getattr(mot, "ignored", ()) or ():
         out.print(f"[yellow]FAP {n} ({mpeg4.fap(n).name}) has no effect on {m.name}: "
                   f"{_why_unsupported(rig.kinematics.unsupported[n])}[/yellow]")
     if report is not None:
-        _write_pose_report(report, m, posed)
+        raw = posed if no_untangle else rig.pose(mot, untangle=False)
+        _write_pose_report(report, m, posed, raw)
         out.print(f"wrote {report}")
     out.print(f"wrote {output}")
 
@@ -110,17 +113,21 @@ def _why_unsupported(reason: str) -> str:
     return reason
 
 
-def _write_pose_report(path: Path, model, posed) -> None:
-    """``{"parts": {NAME: {flipped_triangles, moved_vertices, max_displacement}}}``."""
+def _write_pose_report(path: Path, model, posed, raw) -> None:
+    """``{"parts": {NAME: {flipped_triangles, moved_vertices, max_displacement,
+    repaired_triangles}}}``: the picture's pose, and how many of the rig's own flipped
+    triangles (``raw``) the fold guard repaired in it."""
     import json
 
-    from workbench.animation.quality import pose_changes
+    from workbench.animation.quality import pose_changes, repaired_triangles
     from workbench.atomic import atomic_write
 
     changes = pose_changes(model, posed)
+    repaired = repaired_triangles(model, raw, posed)
     with atomic_write(path) as fh:
         json.dump({"model": model.name, "units": model.units,
-                   "parts": {k: v.as_dict() for k, v in changes.items()}}, fh, indent=2)
+                   "parts": {k: {**v.as_dict(), "repaired_triangles": repaired[k]}
+                             for k, v in changes.items()}}, fh, indent=2)
         fh.write("\n")
 
 
@@ -140,6 +147,7 @@ def animate(
     method: MethodOpt = "workbench",
     rigid: RigidOpt = None,
     antialias: AntialiasOpt = Antialias.fxaa,
+    no_untangle: NoUntangleOpt = False,
 ) -> None:
     """Play a .fap file on a model into an MP4 video or PNG frames (with a progress bar)."""
     from workbench.animation.fap import check_fps, iter_held, iter_timed
@@ -156,6 +164,10 @@ def animate(
 
     m = mark_rigid(resolve_model(model, points), rigid or [])
     rig = build_method_rig(m, method)
+    if no_untangle:  # the renderer poses with the rig's default
+        import dataclasses
+
+        rig = dataclasses.replace(rig, untangle=False)
     shown = 0
 
     def counted(frames):

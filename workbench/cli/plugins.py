@@ -23,7 +23,7 @@ from workbench.cli.core import (
     print_json,
     size_of,
 )
-from workbench.cli.options import RigidOpt
+from workbench.cli.options import NoUntangleOpt, RigidOpt
 from workbench.errors import WorkbenchError
 
 
@@ -91,6 +91,7 @@ def show(
     textures: Annotated[bool, typer.Option(
         "--textures", help="Draw the parts' texture images where the plugin draws parts "
         "plainly (eyes, teeth); fields stay colour maps.")] = False,
+    no_untangle: NoUntangleOpt = False,
 ) -> None:
     """Render any plugin's layer offscreen to a PNG."""
     from workbench.api import Workbench
@@ -106,7 +107,8 @@ def show(
     models = [mark_rigid(resolve_model(model, points), rigid or [])] + (
         [resolve_model(other)] if other else [])
     wb = Workbench(*models, faps=fap_values(fap or []) or None, textures=textures,
-                   **({} if method == "workbench" else {"method": method}))
+                   **({} if method == "workbench" else {"method": method}),
+                   **({"untangle": False} if no_untangle else {}))
     layer = wb.layer(plugin, **params)
     from workbench.view.render import layer_image, write_png
 

@@ -295,7 +295,7 @@ def method_unit(method: str, params: Mapping[str, Any], label: str, spec: str,
 
 def _pose(rig, values):
     m = rig.motion(values)
-    posed = rig.pose(m, head=False)[rig.model.skin.name]
+    posed = rig.pose(m, head=False, untangle=False)[rig.model.skin.name]  # the raw method
     asked = {k: m.displacement[i] for i, k in enumerate(rig.kinematics.fp_ids)}
     return m, posed, asked
 

@@ -92,7 +92,7 @@ def _add_posed(pl, method, params, label, spec, fap, value) -> None:
             pl.add_text(f"{label}: no FAP {fap}", position="upper_left", font_size=9,
                         color="black")
             return
-        posed = rig.pose({fap: value}, head=False)
+        posed = rig.pose({fap: value}, head=False, untangle=False)  # the raw method
         unit = float(rig.kinematics.unit[fap])
         motion = metrics.fap_motion(mpeg4.fap(fap).translation, value) * unit
         mag = np.linalg.norm(posed[model.skin.name] - model.skin.vertices, axis=1) / motion

@@ -103,12 +103,16 @@ class Session:
 
 
 def _build_rig(model: FaceModel, options: dict[str, Any]):
-    """Today's rig with ``build_rig`` options, or the rig of a named deformation method."""
+    """Today's rig with ``build_rig`` options, or the rig of a named deformation method;
+    ``untangle=False`` gives a rig whose poses keep their folds (``Rig.untangle``)."""
     method = options.pop("method", "workbench")
+    untangle = bool(options.pop("untangle", True))
     if method == "workbench":
         from workbench.animation.rig import build_rig
 
-        return build_rig(model, **options)
-    from workbench.methods import build
+        rig = build_rig(model, **options)
+    else:
+        from workbench.methods import build
 
-    return build(model, method, **options)
+        rig = build(model, method, **options)
+    return rig if untangle else dataclasses.replace(rig, untangle=False)
