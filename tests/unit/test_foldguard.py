@@ -230,3 +230,38 @@ def test_the_worst_real_frames_flip_nothing_on_generic_b(generic_b, third_party,
     for fp in generic_b.model.feature_points.values():
         if fp.bound:
             np.testing.assert_array_equal(guarded[fp.part][fp.vertex], raw[fp.part][fp.vertex])
+
+
+def test_animate_and_show_take_no_untangle(tmp_path, monkeypatch):
+    """The flag reaches the rig the renderer poses with (``Rig.untangle``), and the
+    plugins' session."""
+    from typer.testing import CliRunner
+
+    from workbench.animation.fap import FapStream, frame_from_values
+    from workbench.animation.fapfile import write_fap
+    from workbench.api import Workbench
+    from workbench.cli import app
+    from workbench.view import render
+
+    fap = tmp_path / "open.fap"
+    write_fap(fap, FapStream("2.1", "open", 10.0, 2),
+              [frame_from_values(OPEN_LID, number=k) for k in range(2)])
+    seen = []
+
+    def fake_animate(rig, frames, output, **kwargs):
+        seen.append((rig.untangle, [_skin_flips(rig, rig.pose(f)) for f in frames]))
+
+    monkeypatch.setattr(render, "animate", fake_animate)
+    runner = CliRunner()
+    for extra in ([], ["--no-untangle"]):
+        res = runner.invoke(app, ["animate", "generic-b", str(fap), "-o", str(tmp_path / "v"),
+                                  *extra])
+        assert res.exit_code == 0, res.output
+    assert seen == [(True, [0, 0]), (False, [15, 15])]
+    wb = Workbench("generic-b", faps=OPEN_LID, untangle=False)
+    assert wb.session.rig().untangle is False
+    assert _skin_flips(wb.session.rig(), wb.session.pose()) == 15
+    res = runner.invoke(app, ["show", "generic-b", "--plugin", "fap-displacement", "--fap",
+                              "close_t_l_eyelid=-512", "--size", "80x60", "--no-untangle",
+                              "-o", str(tmp_path / "s.png")])
+    assert res.exit_code == 0, res.output
