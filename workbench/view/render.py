@@ -18,7 +18,7 @@ Views
 from __future__ import annotations
 
 import os
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -347,8 +347,24 @@ def screenshot(pl: pv.Plotter, path: str | Path) -> Path:
 
 
 def snapshot(pl: pv.Plotter) -> np.ndarray:
-    """The plotter's current image as an (h, w, 3) uint8 array, top row first."""
-    return np.asarray(pl.screenshot(return_img=True))[..., :3].copy()
+    """The plotter's current image as an (h, w, 3) uint8 array, top row first.
+
+    Read straight from the render window (the pixels :meth:`pyvista.Plotter.screenshot`
+    returns, without its image filter and copies: a quarter of the time, which counts
+    at video rate). A plotter that has rendered shows its last render; one that never
+    has renders first, through PyVista (whose first render sets the camera up).
+    """
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    from vtkmodules.vtkCommonCore import vtkUnsignedCharArray
+
+    if getattr(pl, "_first_time", True):
+        return np.asarray(pl.screenshot(return_img=True))[..., :3].copy()
+    rw = pl.ren_win
+    w, h = rw.GetSize()[:2]
+    pixels = vtkUnsignedCharArray()
+    # the front buffer: where a finished render is put (the back one may hold an older frame)
+    rw.GetPixelData(0, 0, w - 1, h - 1, 1, pixels, 0)  # RGB, bottom row first
+    return vtk_to_numpy(pixels).reshape(h, w, 3)[::-1].copy()
 
 
 def read_png(path: str | Path) -> np.ndarray:
@@ -642,7 +658,9 @@ def animate(
         raise WorkbenchError(f"antialias {antialias!r}: one of {', '.join(FRAME_ANTIALIASING)}")
     pl, draw = frame_scene(rig.model, tuple(size), view, antialias)
     try:
-        images = (draw(rig.pose(frame)) for frame in frames)
+        # posing the next frames (and reading them from the file) runs in a thread while
+        # VTK renders, which releases the GIL: a pose then costs no frame time
+        images = (draw(posed) for posed in _ahead(rig.pose(frame) for frame in frames))
         with Progress(disable=not progress, transient=True) as bar:
             task = bar.add_task(f"rendering {output.name}", total=n_frames)
             if to_video:
@@ -692,6 +710,54 @@ def frame_scene(model: FaceModel, size: tuple[int, int], view: str, antialias: s
         return snapshot(pl)
 
     return pl, draw
+
+
+def _ahead(items: Iterable, depth: int = 2) -> Iterator:
+    """``items`` in order, produced by a second thread up to ``depth`` ahead of the reader.
+
+    An error on the producer's side is raised here at its place in the sequence; when
+    the reader stops early (an error, a stop signal, ``close()``), the producer stops
+    after the item it is on.
+    """
+    import queue
+    import threading
+
+    ready: queue.Queue = queue.Queue(maxsize=depth)
+    stop = threading.Event()
+    done = object()
+
+    def produce() -> None:
+        try:
+            for item in items:
+                while not stop.is_set():
+                    try:
+                        ready.put((item, None), timeout=0.05)
+                        break
+                    except queue.Full:
+                        continue
+                if stop.is_set():
+                    return
+            ready.put((done, None))
+        except BaseException as exc:  # handed to the reader
+            ready.put((done, exc))
+
+    worker = threading.Thread(target=produce, name="frame-poser", daemon=True)
+    worker.start()
+    try:
+        while True:
+            item, exc = ready.get()
+            if item is done:
+                if exc is not None:
+                    raise exc
+                return
+            yield item
+    finally:
+        stop.set()
+        while worker.is_alive():  # let a producer blocked on a full queue see the stop
+            try:
+                ready.get(timeout=0.05)
+            except queue.Empty:
+                pass
 
 
 def _overlapped(images: Iterable[np.ndarray], write, advance, depth: int = 4) -> None:
