@@ -22,7 +22,7 @@ from synthetic import blob_model, grid_strip
 from workbench.animation.fapfile import read_fap
 from workbench.animation.foldguard import RINGS, PartGuard, guard_pose, part_guard
 from workbench.animation.motion import BROWS_MEET
-from workbench.animation.quality import pose_changes
+from workbench.animation.quality import motion_turns, pose_changes
 from workbench.animation.rig import build_rig
 from workbench.datasets import resolve_model
 from workbench.geometry.regions import vertex_adjacency
@@ -154,6 +154,19 @@ def test_a_turned_head_is_repaired_as_the_unturned_one(generic_b):
         .flipped_triangles == 0
 
 
+def test_the_report_compares_with_the_neutral_turned_as_the_frame_turned_it(generic_b):
+    """Below the report's 10-degree tolerance the best-fit turn is not taken out, and a
+    triangle near edge-on counted as flipped; with the motion's own turn it is not."""
+    m = generic_b.motion({**OPEN_LID, "head_yaw": 16000})  # 9.2 degrees
+    posed = generic_b.pose(m)
+    turns = motion_turns(generic_b.model, m)
+    skin = generic_b.model.skin
+    R = m.head[:3, :3]
+    np.testing.assert_array_equal(turns[skin.name], R)
+    want = len(flipped_faces_against(skin.vertices @ R.T, posed[skin.name], skin.faces))
+    assert pose_changes(generic_b.model, posed, turns)[skin.name].flipped_triangles == want == 0
+
+
 def test_untangle_off_by_argument_or_by_the_rig(generic_b):
     raw = generic_b.pose(OPEN_LID, untangle=False)
     off = dataclasses.replace(generic_b, untangle=False)
@@ -206,10 +219,11 @@ def test_pose_report_counts_the_repaired_triangles(tmp_path):
     assert all(p["repaired_triangles"] == 0 for n, p in on.items() if n != "skin")
 
 
-#: The worst frames of docs/animation.md on generic-b: (file, frame, the rig's own count).
+#: The worst frames of docs/animation.md on generic-b: (file, frame, the rig's own count,
+#: each part against its neutral turned as the frame turns it, as ``pose --report``).
 WORST = [("vreng/S136_surp.fap", 18, 130), ("vreng/S100_surp.fap", 13, 100),
-         ("semaine/example2.fap", 23, 48), ("vreng/anger.fap", 16, 42),
-         ("vreng/jag.fap", 68, 52), ("vreng/jag.fap", 46, 49),
+         ("semaine/example2.fap", 23, 49), ("vreng/anger.fap", 16, 42),
+         ("vreng/jag.fap", 68, 51), ("vreng/jag.fap", 46, 49), ("vreng/jag.fap", 100, 8),
          ("crystal_ttvs/interpolation_emot.fap", 31, 64), ("vreng/S100_joy.fap", 10, 36),
          ("crystal_ttvs/7_basic_emotion.fap", 5, 49), ("crystal_ttvs/7_basic_emotion.fap", 0, 11)]
 
@@ -221,8 +235,9 @@ def test_the_worst_real_frames_flip_nothing_on_generic_b(generic_b, third_party,
         warnings.simplefilter("ignore")  # the files' own format remarks
         values = read_fap(third_party(*name.split("/"))).values_held()[frame]
     m = generic_b.motion(values)
+    turns = motion_turns(generic_b.model, m)
     count = lambda posed: sum(c.flipped_triangles  # noqa: E731
-                              for c in pose_changes(generic_b.model, posed).values())
+                              for c in pose_changes(generic_b.model, posed, turns).values())
     raw = generic_b.pose(m, untangle=False)
     assert count(raw) == raw_count
     guarded = generic_b.pose(m)

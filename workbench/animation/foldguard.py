@@ -55,6 +55,10 @@ RINGS = (4, 8, 16)
 KEEP = 0.1
 #: Kaczmarz sweeps at most per patch.
 SWEEPS = 2000
+#: A violated triangle is projected onto ``AIM * KEEP`` rather than onto the bound itself,
+#: so that its neighbours' next steps do not undo it at once (on the generic-b worst frames
+#: 5 times fewer sweeps than 1.0, the same vertices moved, by at most 0.6 mm more).
+AIM = 1.1
 
 _EYE3 = np.eye(3)
 
@@ -114,7 +118,7 @@ def _flipped(F, n0, P, R, out):  # pragma: no cover - compiled
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _project(F, n0, P, free, keep, iterations):  # pragma: no cover - compiled
+def _project(F, n0, P, free, keep, aim, iterations):  # pragma: no cover - compiled
     """Move the ``free`` vertices of the triangles ``F`` (local indices into ``P``, changed
     in place) until every ``n . n0 >= keep |n0|^2``: projections onto the linearised
     constraint of one violated triangle after the other (Kaczmarz; ``n . n0`` is bilinear
@@ -130,9 +134,10 @@ def _project(F, n0, P, free, keep, iterations):  # pragma: no cover - compiled
             u0, u1, u2 = P[b, 0] - P[a, 0], P[b, 1] - P[a, 1], P[b, 2] - P[a, 2]
             v0, v1, v2 = P[c, 0] - P[a, 0], P[c, 1] - P[a, 1], P[c, 2] - P[a, 2]
             s = m0 * (u1 * v2 - u2 * v1) + m1 * (u2 * v0 - u0 * v2) + m2 * (u0 * v1 - u1 * v0)
-            target = keep * (m0 * m0 + m1 * m1 + m2 * m2)
-            if s >= target:
+            q = m0 * m0 + m1 * m1 + m2 * m2
+            if s >= keep * q:
                 continue
+            target = aim * q
             bad += 1
             g[1, 0], g[1, 1], g[1, 2] = v1 * m2 - v2 * m1, v2 * m0 - v0 * m2, v0 * m1 - v1 * m0
             g[2, 0], g[2, 1], g[2, 2] = m1 * u2 - m2 * u1, m2 * u0 - m0 * u2, m0 * u1 - m1 * u0
@@ -264,7 +269,7 @@ class PartGuard:
             n0 = np.cross(V[tri[:, 1]] - V[tri[:, 0]], V[tri[:, 2]] - V[tri[:, 0]]) @ R.T
             Q = np.ascontiguousarray(best[verts])
             _project(np.ascontiguousarray(local[tri]), np.ascontiguousarray(n0), Q,
-                     free[verts], keep, SWEEPS)
+                     free[verts], keep, AIM * keep, SWEEPS)
             trial = best.copy()
             trial[verts] = Q
             now = self.flipped(trial, R, every=True)
@@ -331,8 +336,10 @@ def guard_pose(rig, posed: dict[str, np.ndarray], transforms: dict[str, np.ndarr
     out, reports = posed, {}
     names = [rig.model.skin.name] + ([rig.tongue[0]] if rig.tongue is not None else [])
     for name in names:
+        if name not in posed or posed[name] is rig.model.parts[name].vertices:
+            continue  # the part did not move
         g = part_guard(rig, name)
-        if g is None or name not in posed:
+        if g is None:
             continue
         fixed, rep = g.repair(posed[name], transforms.get(name))
         if rep.rounds:

@@ -23,7 +23,7 @@ from workbench.geometry.topology import flipped_faces_against
 from workbench.model import FaceModel
 
 __all__ = ["MOVE_TOLERANCE", "TURN_TOLERANCE", "PartChange", "best_rotation", "flipped",
-           "pose_changes", "repaired_triangles"]
+           "motion_turns", "pose_changes", "repaired_triangles"]
 
 #: A vertex counts as moved when it moved farther than this fraction of the face size
 #: (rounding in the compiled pose leaves displacements of ~1e-15 model units).
@@ -75,7 +75,8 @@ class PartChange:
                 "max_displacement": self.max_displacement}
 
 
-def pose_changes(model: FaceModel, posed: Mapping[str, np.ndarray]) -> dict[str, PartChange]:
+def pose_changes(model: FaceModel, posed: Mapping[str, np.ndarray],
+                 turns: Mapping[str, np.ndarray] | None = None) -> dict[str, PartChange]:
     """Per part, how the posed positions differ from the neutral model.
 
     Parameters
@@ -85,6 +86,11 @@ def pose_changes(model: FaceModel, posed: Mapping[str, np.ndarray]) -> dict[str,
     posed
         Part name -> (n, 3) posed positions (``Rig.pose``), model units; a part
         not listed did not move.
+    turns
+        Part name -> (3, 3) the rotation the pose gave the part, when known
+        (:func:`motion_turns`): its triangles are compared with the neutral turned by it
+        instead of by the best-fitting rotation (a head turned by less than
+        :data:`TURN_TOLERANCE` otherwise counts the triangles near edge-on as flipped).
 
     Returns
     -------
@@ -96,16 +102,32 @@ def pose_changes(model: FaceModel, posed: Mapping[str, np.ndarray]) -> dict[str,
     for name, part in model.parts.items():
         V1 = np.asarray(posed.get(name, part.vertices), np.float64)
         d = np.linalg.norm(V1 - part.vertices, axis=1)
-        out[name] = PartChange(int(len(flipped(part.vertices, V1, part.faces))),
+        turn = None if turns is None else turns.get(name)
+        out[name] = PartChange(int(len(flipped(part.vertices, V1, part.faces, turn))),
                                int((d > tol).sum()), float(d.max(initial=0.0)))
     return out
 
 
-def flipped(V0: np.ndarray, V1: np.ndarray, faces: np.ndarray) -> np.ndarray:
+def motion_turns(model: FaceModel, m, head: bool = True) -> dict[str, np.ndarray]:
+    """Part name -> (3, 3) rotation a :class:`~workbench.animation.motion.Motion` gives each
+    part (its own transform, then the head's when ``head``), for :func:`pose_changes`."""
+    H = np.asarray(m.head, np.float64)[:3, :3] if head else np.eye(3)
+    out = {}
+    for name in model.parts:
+        T = m.transforms.get(name)
+        out[name] = H if T is None else H @ np.asarray(T, np.float64)[:3, :3]
+    return out
+
+
+def flipped(V0: np.ndarray, V1: np.ndarray, faces: np.ndarray,
+            turn: np.ndarray | None = None) -> np.ndarray:
     """Indices of the triangles of a part flipped from ``V0`` (neutral) to ``V1`` (posed),
-    the neutral turned as the part turned when that exceeds :data:`TURN_TOLERANCE`."""
+    against the neutral turned by ``turn`` ((3, 3)) when it is given, else turned as the
+    part turned (best fit) when that exceeds :data:`TURN_TOLERANCE`."""
     V0 = np.asarray(V0, np.float64)
     V1 = np.asarray(V1, np.float64)
+    if turn is not None:
+        return flipped_faces_against(V0 @ np.asarray(turn, np.float64).T, V1, faces)
     out = flipped_faces_against(V0, V1, faces)
     if len(out) and len(V0) >= 3:
         R = best_rotation(V0, V1)
@@ -116,7 +138,8 @@ def flipped(V0: np.ndarray, V1: np.ndarray, faces: np.ndarray) -> np.ndarray:
 
 
 def repaired_triangles(model: FaceModel, raw: Mapping[str, np.ndarray],
-                       guarded: Mapping[str, np.ndarray]) -> dict[str, int]:
+                       guarded: Mapping[str, np.ndarray],
+                       turns: Mapping[str, np.ndarray] | None = None) -> dict[str, int]:
     """Per part, the triangles flipped in the ``raw`` pose that are not in ``guarded``.
 
     Parameters
@@ -126,6 +149,8 @@ def repaired_triangles(model: FaceModel, raw: Mapping[str, np.ndarray],
     raw, guarded
         Part name -> posed positions without and with the fold guard
         (``Rig.pose(..., untangle=False)`` and ``Rig.pose(...)``), model units.
+    turns
+        As in :func:`pose_changes`.
 
     Returns
     -------
@@ -138,6 +163,7 @@ def repaired_triangles(model: FaceModel, raw: Mapping[str, np.ndarray],
         if a is b:
             out[name] = 0
             continue
-        out[name] = int(len(np.setdiff1d(flipped(part.vertices, a, part.faces),
-                                         flipped(part.vertices, b, part.faces))))
+        turn = None if turns is None else turns.get(name)
+        out[name] = int(len(np.setdiff1d(flipped(part.vertices, a, part.faces, turn),
+                                         flipped(part.vertices, b, part.faces, turn))))
     return out

@@ -99,7 +99,7 @@ def pose(
                   f"{_why_unsupported(rig.kinematics.unsupported[n])}[/yellow]")
     if report is not None:
         raw = posed if no_untangle else rig.pose(mot, untangle=False)
-        _write_pose_report(report, m, posed, raw)
+        _write_pose_report(report, m, posed, raw, mot)
         out.print(f"wrote {report}")
     out.print(f"wrote {output}")
 
@@ -113,17 +113,19 @@ def _why_unsupported(reason: str) -> str:
     return reason
 
 
-def _write_pose_report(path: Path, model, posed, raw) -> None:
+def _write_pose_report(path: Path, model, posed, raw, mot) -> None:
     """``{"parts": {NAME: {flipped_triangles, moved_vertices, max_displacement,
     repaired_triangles}}}``: the picture's pose, and how many of the rig's own flipped
-    triangles (``raw``) the fold guard repaired in it."""
+    triangles (``raw``) the fold guard repaired in it; each part against its neutral
+    turned as the motion ``mot`` turned it."""
     import json
 
-    from workbench.animation.quality import pose_changes, repaired_triangles
+    from workbench.animation.quality import motion_turns, pose_changes, repaired_triangles
     from workbench.atomic import atomic_write
 
-    changes = pose_changes(model, posed)
-    repaired = repaired_triangles(model, raw, posed)
+    turns = motion_turns(model, mot)
+    changes = pose_changes(model, posed, turns)
+    repaired = repaired_triangles(model, raw, posed, turns)
     with atomic_write(path) as fh:
         json.dump({"model": model.name, "units": model.units,
                    "parts": {k: {**v.as_dict(), "repaired_triangles": repaired[k]}
