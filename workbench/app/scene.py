@@ -17,12 +17,26 @@ watching the view's ``<img>``, the ``picture_shown`` trigger). While a picture
 is on its way, a new request only marks the view out of date, and the latest
 state is drawn when the page has taken the previous picture; so a page that
 cannot keep up gets fewer pictures, never a queue of old ones (playback asks
-:attr:`SceneView.busy` before showing the next frame).
+:attr:`SceneView.busy` before showing the next frame). The page counts the
+pictures it shows (a picture replaced before the observer ran still counts),
+so the server knows which one it shows (:attr:`SceneView.shown_tag`).
+
+A picture can also be made without sending it (:meth:`SceneView.make_picture`)
+and published later (:meth:`SceneView.publish`): playback renders the next frame
+while the page decodes and shows the previous one (``timeline.py``), so a shown
+frame costs the longer of the server's and the page's parts, not their sum.
+:attr:`SceneView.timing` keeps the last pictures' parts (ms: render, read-back,
+JPEG, publish, and until the page showed it), logged at debug level.
 """
 
 from __future__ import annotations
 
+import asyncio
+import logging
+import statistics
 import time
+from collections import deque
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 #: JPEG quality of the pictures sent (0-100).
@@ -36,13 +50,22 @@ STILL_DELAY_S = 0.25
 #: A picture not acknowledged by the page after this long (s) is taken as lost.
 ACK_TIMEOUT_S = 2.0
 
-#: The page tells the server each time the view shows a new picture.
+#: A picture still on its way when the page shows another this long (s) after it was sent
+#: is taken as never shown (sent before the page listened, or replaced while decoded).
+LOST_AFTER_S = 0.5
+#: Pictures whose parts :attr:`SceneView.timing` keeps.
+TIMING_WINDOW = 50
+
+#: The page tells the server each time the view shows new pictures, and how many: one
+#: observer call can see two (a picture replaced by the next before it ran).
 PICTURE_ACK_JS = """
 new MutationObserver((changes) => {
-  if (changes.some((c) => c.target.closest && c.target.closest('#view')))
-    window.trame.trigger('picture_shown');
+  const n = changes.filter((c) => c.target.closest && c.target.closest('#view')).length;
+  if (n) window.trame.trigger('picture_shown', [n]);
 }).observe(document.body, {attributes: true, attributeFilter: ['src'], subtree: true});
 """
+
+log = logging.getLogger(__name__)
 
 if TYPE_CHECKING:
     from workbench.app.server import WorkbenchApp
@@ -69,6 +92,32 @@ CAMERA_BUTTONS = (
 )
 
 
+@dataclass
+class Picture:
+    """A rendered, JPEG-encoded picture of the view (not sent yet).
+
+    Attributes
+    ----------
+    data
+        The JPEG bytes.
+    size
+        (width, height) in pixels.
+    tag
+        What the caller says it shows (playback: the frame index); see
+        :attr:`SceneView.shown_tag`.
+    timing
+        How long its parts took (ms): ``render``, ``grab`` (read-back), ``jpeg``;
+        :meth:`SceneView.publish` adds ``publish`` and, once the page shows it, ``shown``
+        (from the publication).
+    """
+
+    data: bytes
+    size: tuple[int, int]
+    tag: Any = None
+    timing: dict[str, float] = field(default_factory=dict)
+    sent_at: float | None = None  # time.monotonic() at publication
+
+
 class SceneView:
     """The page's view of :attr:`Workspace.plotter` (element id ``view``).
 
@@ -83,9 +132,20 @@ class SceneView:
         self.widget = None
         self._press_camera: tuple | None = None  # the camera when a button went down
         self._watched = None  # the interactor watched for presses
-        #: pictures sent by :meth:`send_picture`
+        #: pictures sent by :meth:`send_picture` and :meth:`publish`
         self.pictures = 0
-        self._sent_at: float | None = None  # when the picture on its way was sent
+        self._in_flight: deque[Picture] = deque()  # sent, not shown yet (oldest first)
+        #: the tag of the picture the page shows last (see :class:`Picture`)
+        self.shown_tag: Any = None
+        #: the last pictures shown, oldest first (their :attr:`Picture.timing`)
+        self.timing: deque[dict[str, float]] = deque(maxlen=TIMING_WINDOW)
+        #: counts the pushes (:meth:`push`): a picture made ahead is out of date when it
+        #: changed since
+        self.generation = 0
+        self._free = asyncio.Event()  # set when nothing is on its way
+        self._free.set()
+        #: no full-size picture after interactive ones while set (playback sends it at Pause)
+        self.hold_stills = False
         self._stale = False  # the view changed while a picture was on its way
         self._stale_interactive = False  # ... only by interactive changes
         self._still = None  # the timer of the still picture after interactive ones
@@ -153,20 +213,32 @@ class SceneView:
         delivery.push_render = push_render
         self._patched = delivery
 
-    def send_picture(self, scale: float = 1.0) -> bool:
+    def send_picture(self, scale: float = 1.0, tag: Any = None) -> bool:
         """Render, encode and publish the picture now; ``False`` when no page listens.
 
         ``scale`` < 1 renders it smaller (each side), the page stretching it over the
-        view (an interactive picture); the window keeps the view's size.
+        view (an interactive picture); the window keeps the view's size. ``tag``: see
+        :class:`Picture`.
+        """
+        picture = self.make_picture(scale, tag)
+        return picture is not None and self.publish(picture)
+
+    def make_picture(self, scale: float = 1.0, tag: Any = None) -> Picture | None:
+        """Render and encode the view's picture without sending it (``None``: no page).
+
+        Parameters
+        ----------
+        scale
+            Fraction of the view's size (each side) to render at.
+        tag
+            What it shows, for :attr:`shown_tag`.
         """
         from vtkmodules.vtkIOImage import vtkJPEGWriter
         from vtkmodules.vtkRenderingCore import vtkWindowToImageFilter
 
-        delivery = self._delivery()
-        if delivery is None:
-            return False
+        if self._delivery() is None:
+            return None
         rw = self.app.ws.plotter.render_window
-        view_id = str(delivery.get_global_id(rw))
         t0 = time.perf_counter()
         full = tuple(rw.GetSize()[:2])
         small = tuple(max(16, round(n * scale)) for n in full)
@@ -174,6 +246,7 @@ class SceneView:
             rw.SetSize(*small)
         try:
             rw.Render()
+            t1 = time.perf_counter()
             grab = vtkWindowToImageFilter()
             grab.SetInput(rw)
             grab.ReadFrontBufferOff()
@@ -182,20 +255,35 @@ class SceneView:
         finally:
             if scale < 1.0:
                 rw.SetSize(*full)  # picking and the page's size sync see the view's size
+        t2 = time.perf_counter()
         writer = vtkJPEGWriter()
         writer.SetInputConnection(grab.GetOutputPort())
         writer.WriteToMemoryOn()
         writer.SetQuality(JPEG_QUALITY)
         writer.Write()
         data = memoryview(writer.GetResult()).tobytes()
-        size = list(small)
+        t3 = time.perf_counter()
+        return Picture(data, small, tag, {"render": 1000 * (t1 - t0), "grab": 1000 * (t2 - t1),
+                                          "jpeg": 1000 * (t3 - t2)})
+
+    def publish(self, picture: Picture) -> bool:
+        """Send a picture made by :meth:`make_picture` to the page (``False``: no page)."""
+        delivery = self._delivery()
+        if delivery is None:
+            return False
+        t0 = time.perf_counter()
+        view_id = str(delivery.get_global_id(self.app.ws.plotter.render_window))
         self.pictures += 1
-        self._sent_at = time.monotonic()
+        work = sum(picture.timing.values())
         delivery.publish("viewport.image.push.subscription", {
-            "image": delivery.addAttachment(data), "format": "jpeg", "id": view_id,
-            "global_id": view_id, "stale": False, "mtime": self.pictures, "size": size,
-            "memsize": len(data), "localTime": 0,
-            "workTime": round(1000 * (time.perf_counter() - t0))})
+            "image": delivery.addAttachment(picture.data), "format": "jpeg", "id": view_id,
+            "global_id": view_id, "stale": False, "mtime": self.pictures,
+            "size": list(picture.size), "memsize": len(picture.data), "localTime": 0,
+            "workTime": round(work)})
+        picture.timing["publish"] = 1000 * (time.perf_counter() - t0)
+        picture.sent_at = time.monotonic()
+        self._in_flight.append(picture)
+        self._free.clear()
         return True
 
     def push(self, new: bool, interactive: bool = False) -> None:
@@ -207,6 +295,7 @@ class SceneView:
         """
         if self.widget is None:
             return
+        self.generation += 1
         if new:  # the page switches to the new render window through trame-vtk
             self._cancel_still()
             self.widget.replace_view(self.app.ws.plotter.render_window)
@@ -225,13 +314,23 @@ class SceneView:
             self.widget.update()
             return
         if interactive:
-            import asyncio
+            self._still_later()
 
-            try:
-                loop = asyncio.get_running_loop()
-            except RuntimeError:  # no event loop (a script): nothing would send it later
-                return
-            self._still = loop.call_later(STILL_DELAY_S, self._send_still)
+    def publish_interactive(self, picture: Picture) -> bool:
+        """Publish an interactive picture made by :meth:`make_picture` (a playback frame):
+        the full-size picture follows when none comes for :data:`STILL_DELAY_S`."""
+        self._cancel_still()
+        if not self.publish(picture):
+            return False
+        self._still_later()
+        return True
+
+    def _still_later(self) -> None:
+        try:
+            loop = asyncio.get_running_loop()
+        except RuntimeError:  # no event loop (a script): nothing would send it later
+            return
+        self._still = loop.call_later(STILL_DELAY_S, self._send_still)
 
     def _cancel_still(self) -> None:
         if self._still is not None:
@@ -240,21 +339,66 @@ class SceneView:
 
     def _send_still(self) -> None:
         self._still = None
-        self.push(False)
+        if not self.hold_stills:
+            self.push(False)
 
     @property
     def busy(self) -> bool:
         """Whether a picture is on its way to the page (sent, not shown yet)."""
-        if self._sent_at is not None and time.monotonic() - self._sent_at > ACK_TIMEOUT_S:
-            self._sent_at = None  # lost (the page went away): do not wait for ever
-        return self._sent_at is not None
+        now = time.monotonic()
+        while self._in_flight and now - self._in_flight[0].sent_at > ACK_TIMEOUT_S:
+            self._in_flight.popleft()  # lost (the page went away): do not wait for ever
+        if not self._in_flight:
+            self._free.set()
+        return bool(self._in_flight)
 
-    def picture_shown(self) -> None:
-        """The page shows a new picture: send the latest state if it changed meanwhile."""
-        self._sent_at = None
+    def expected_free(self) -> float:
+        """When (``time.monotonic()``) the page should have shown the pictures on their way:
+        the last one's publication plus the median time pictures took to be shown."""
+        if not self._in_flight:
+            return time.monotonic()
+        shown = [t["shown"] for t in self.timing if "shown" in t]
+        return self._in_flight[-1].sent_at + (statistics.median(shown) / 1000 if shown else 0.0)
+
+    async def until_free(self, timeout: float) -> None:
+        """Wait until no picture is on its way, at most ``timeout`` seconds."""
+        if self.busy:
+            try:
+                await asyncio.wait_for(self._free.wait(), max(0.0, timeout))
+            except TimeoutError:
+                pass
+
+    def picture_shown(self, count: int = 1) -> None:
+        """The page shows ``count`` new pictures: the oldest on their way; send the latest
+        state if it changed meanwhile."""
+        now = time.monotonic()
+        try:
+            count = max(1, int(count))
+        except (TypeError, ValueError):
+            count = 1
+        while self._in_flight and now - self._in_flight[0].sent_at > LOST_AFTER_S:
+            self._in_flight.popleft()  # never shown (e.g. sent before the page listened)
+        for _ in range(min(count, len(self._in_flight))):
+            picture = self._in_flight.popleft()
+            picture.timing["shown"] = 1000 * (now - picture.sent_at)
+            self.shown_tag = picture.tag
+            self.timing.append(picture.timing)
+            log.debug("picture %s shown: %s", picture.tag, " ".join(
+                f"{k} {v:.1f}" for k, v in picture.timing.items()))
+        if self._in_flight:
+            return
+        self._free.set()
         if self._stale:
             self._stale = False
             self._send(self._stale_interactive)
+
+    def timing_summary(self) -> dict[str, float]:
+        """The median of each part of :attr:`timing` (ms, rounded to 0.1)."""
+        parts: dict[str, list[float]] = {}
+        for t in self.timing:
+            for k, v in t.items():
+                parts.setdefault(k, []).append(v)
+        return {k: round(statistics.median(v), 1) for k, v in parts.items()}
 
     def _watch_presses(self) -> None:
         """Note the camera when a mouse button goes down in the current render window (the

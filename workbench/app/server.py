@@ -18,6 +18,8 @@ to start another server (:mod:`workbench.app.gate`; see ``docs/web.md``).
 from __future__ import annotations
 
 import asyncio
+import atexit
+import contextlib
 import logging
 import os
 import tempfile
@@ -44,9 +46,14 @@ from workbench.app.panels.stream import StreamPanel  # noqa: E402
 from workbench.app.panels.timeline import TimelinePanel  # noqa: E402
 from workbench.app.scene import SceneView  # noqa: E402
 from workbench.app.workspace import Workspace  # noqa: E402
+from workbench.atomic import temporary_folder  # noqa: E402
 from workbench.errors import WorkbenchError  # noqa: E402
 
 __all__ = ["WorkbenchApp", "fap_controls", "make_app", "serve"]
+
+#: The server's temporary folder is ``.facewb-serve.XXXXXXXX`` in the system's temporary
+#: directory (screenshots, downloads, uploads, photo calibrations).
+TEMP_NAME = "facewb-serve"
 
 #: Width of the side panels (CSS pixels).
 LEFT_WIDTH = 340
@@ -120,11 +127,19 @@ class WorkbenchApp:
         self.fap_path = Path(fap) if fap else None
         if self.fap_path is not None and not self.fap_path.is_file():
             raise WorkbenchError(f"--fap {fap}: no such file")
+        # the page's temporary files in one locked folder: removed when the server stops, and
+        # by the next server's start when this one was killed outright (the lock went with it)
+        self._temporaries = contextlib.ExitStack()
+        self.temp_dir = self._temporaries.enter_context(
+            temporary_folder(Path(tempfile.gettempdir()) / TEMP_NAME))
+        self.ctrl.on_server_exited.add(self.close)
+        atexit.register(self.close)  # also when the server ends otherwise (an exception)
         self.ws = Workspace(model_spec, workdir=workdir)
+        self.ws.temp_dir = self.temp_dir
         self.ws.build_rig()
         self.ws.draw()
-        self.shots = Path(tempfile.mkdtemp(prefix="facewb-shots-"))
-        self.downloads = Path(tempfile.mkdtemp(prefix="facewb-downloads-"))
+        self.shots = Path(tempfile.mkdtemp(prefix="shots-", dir=self.temp_dir))
+        self.downloads = Path(tempfile.mkdtemp(prefix="downloads-", dir=self.temp_dir))
         self.server.enable_module({"serve": {"shots": str(self.shots),
                                              "downloads": str(self.downloads)}})
         self.gate = SessionGate()
@@ -137,6 +152,10 @@ class WorkbenchApp:
         self._built = False
         for cls in self.PANELS:
             self.add_panel(cls)
+
+    def close(self, **_) -> None:
+        """Remove the server's temporary folder (at the server's exit; again: nothing)."""
+        self._temporaries.close()
 
     # -- panels ----------------------------------------------------------------
     def add_panel(self, cls: type[Panel]) -> Panel:

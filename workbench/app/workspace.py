@@ -183,6 +183,8 @@ class Workspace:
         self._label_fp: str | None = None  # the point it marks
         self.textures = True  # draw the texture images of textured parts
         self._uploads: Path | None = None
+        #: where temporary folders go (``None``: the system's temporary directory)
+        self.temp_dir: Path | None = None
 
     # -- models ------------------------------------------------------------
     @property
@@ -265,7 +267,7 @@ class Workspace:
         if self._uploads is None:  # the texture images of imported models stay here
             import tempfile
 
-            self._uploads = Path(tempfile.mkdtemp(prefix="facewb-uploads-"))
+            self._uploads = Path(tempfile.mkdtemp(prefix="facewb-uploads-", dir=self.temp_dir))
         upload = read_upload(files, points, keep=self._uploads)
         cleaned, report = clean(upload.model)
         spec = self.add_model(upload.mesh_name, upload.model)
@@ -667,6 +669,17 @@ class Workspace:
         """Draw the texture images of textured parts (on by default) or the parts' colours."""
         self.textures = bool(on)
 
+    def _draws_in_place(self, plugin: str | None) -> bool:
+        key = (id(self.model), plugin is None, self.layer.n_viewports if self.layer else 1,
+               self.textures_shown)
+        return plugin is None and self._meshes is not None and key == self._view_key
+
+    @property
+    def draws_in_place(self) -> bool:
+        """Whether :meth:`draw` would only move the points of the current plotter (the posed
+        model without a plugin, model and layout unchanged), not build a new one."""
+        return self._draws_in_place(None if self.rig_building else self.plugin)
+
     def draw(self):
         """Bring :attr:`plotter` up to date; returns ``True`` when it is a new plotter.
 
@@ -679,9 +692,7 @@ class Workspace:
         # here, on the page's thread): the page draws again when the rig is ready
         plugin = None if self.rig_building else self.plugin
         textures = self.textures_shown
-        key = (id(self.model), plugin is None, self.layer.n_viewports if self.layer else 1,
-               textures)
-        if plugin is None and self._meshes is not None and key == self._view_key:
+        if self._draws_in_place(plugin):
             posed = self._pose()
             for name, mesh in self._meshes.items():
                 set_part_points(mesh, posed[name])  # a textured part is split at its seams

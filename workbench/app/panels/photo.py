@@ -252,7 +252,7 @@ class PhotoPanel(Panel):
     def __init__(self, app) -> None:
         super().__init__(app)
         self.pc = PhotoCalibration()
-        self.out_dir = Path(tempfile.mkdtemp(prefix="facewb-photocal-"))
+        self.out_dir = Path(tempfile.mkdtemp(prefix="facewb-photocal-", dir=app.temp_dir))
         self.server.enable_module({"serve": {SERVE_KEY: str(self.out_dir)}})
         self._serial = itertools.count(1)
         self._urls: dict[str, str] = {}

@@ -1,9 +1,15 @@
 """The *Timeline* panel: a ``.fap`` file loaded, played, stepped and scrubbed.
 
-Playback keeps wall-clock time: at each tick the frame due at the time elapsed
-since Play is shown (its picture rendered and sent before the next tick), so
-frames the server and page cannot take in time are skipped, never queued, and
-Pause stops on the frame on screen. The bar under the frame slider draws the
+Playback keeps wall-clock time: the frame due at the time elapsed since Play
+is shown, so frames the server and page cannot take in time are skipped, never
+queued. One picture is on its way to the page at a time; while it is, the next
+frame is posed, rendered and encoded (the frame due when the page should have
+shown the one on its way, :meth:`SceneView.expected_free`) and held, then sent
+the moment the page shows the last one (:meth:`TimelinePanel._play`): a shown
+frame costs the longer of the server's part and the page's, not their sum. The
+page's frame number changes with the picture sent; a frame held at Pause is
+dropped and the workspace goes back to the frame on screen, so Pause stops on
+it. The bar under the frame slider draws the
 file's FAP tracks (:func:`fap_tracks`). Space toggles play / pause when no
 text field has focus (a page-wide key handler).
 """
@@ -11,7 +17,9 @@ text field has focus (a page-wide key handler).
 from __future__ import annotations
 
 import asyncio
+import statistics
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -19,8 +27,21 @@ from workbench import mpeg4
 from workbench.animation.fap import FIRST_LOW_LEVEL, FapFrame
 from workbench.app import keys
 from workbench.app.panel import Panel, upload_content, upload_list
+from workbench.app.scene import INTERACTIVE_SCALE, Picture
 from workbench.app.workspace import RigNotReady
 from workbench.errors import WorkbenchError
+
+#: A frame made ahead is still sent when the clock has passed it by at most this many
+#: frames (made again, it would be later still); older, it is dropped.
+MAX_LATE_FRAMES = 1
+#: Render the next frame while the page shows the last one (see the module's docstring).
+RENDER_AHEAD = True
+#: A frame is made for at most this many frames after the one due now.
+MAX_AHEAD_FRAMES = 2
+#: While playing, the page's frame number, slider, track cursor and FAP sliders follow
+#: the pictures at most this often (s); at Pause they show the frame on screen. Each state
+#: update costs headless Chromium (no GPU) about as much CPU as the picture itself.
+PAGE_UPDATE_S = 0.2
 
 #: Most FAP tracks drawn under the timeline (the ones that move most).
 MAX_TRACKS = 8
@@ -79,6 +100,17 @@ def fap_tracks(frames: tuple[FapFrame, ...], limit: int = MAX_TRACKS) -> list[di
     return tracks
 
 
+@dataclass(frozen=True)
+class _Ahead:
+    """A frame's picture made before it is sent: the tick (frames since Play) it is due at,
+    the frame index, the picture, and :attr:`SceneView.generation` when it was made."""
+
+    tick: int
+    index: int
+    picture: Picture
+    generation: int
+
+
 class TimelinePanel(Panel):
     """Load a ``.fap`` file; play / pause, step and scrub its frames."""
 
@@ -90,6 +122,10 @@ class TimelinePanel(Panel):
     def __init__(self, app) -> None:
         super().__init__(app)
         self._playback = 0  # which Play the running loop belongs to (a later one ends it)
+        self._ahead: _Ahead | None = None  # the next frame, made while the last is on its way
+        self._shown = 0  # the frame whose picture was sent last
+        self._page_updated = 0.0  # when playback last updated the page's frame number
+        self._stats: dict | None = None  # the playback's counts, as of the last frame sent
 
     def bind(self) -> None:
         s = self.state
@@ -117,6 +153,9 @@ class TimelinePanel(Panel):
         tl = self.ws.load_fap(name, data)
         s = self.state
         s[keys.PLAYING] = False
+        self._playback += 1  # the running loop ends; a frame it made ahead is dropped
+        self._ahead = None
+        self.app.scene.hold_stills = False
         s[keys.TIMELINE_NAME] = f"{tl.name}: {len(tl.frames)} frames at {tl.fps:g} fps"
         s[keys.TIMELINE_N] = len(tl.frames)
         s[keys.TIMELINE_TRACKS] = fap_tracks(tl.frames)
@@ -137,13 +176,17 @@ class TimelinePanel(Panel):
         self.app.clear_error()
         self.show_frame()
 
-    def show_frame(self, interactive: bool = False) -> None:
+    def show_frame(self, interactive: bool = False, send: bool = True) -> None:
         """Show the workspace's current frame: the picture, the labels, the sliders
-        (``interactive``: scrubbing, stepping or playing; see :meth:`WorkbenchApp.push`)."""
+        (``interactive``: scrubbing, stepping or playing, see :meth:`WorkbenchApp.push`;
+        ``send=False``: the picture is sent already)."""
         ws = self.ws
         self.state[keys.FRAME_INDEX] = ws.frame_index
         self.state[keys.FRAME_NUMBER] = ws.timeline.frames[ws.frame_index].number
-        self.app.push(interactive)
+        if send:
+            self.app.push(interactive)
+        else:
+            self.state[keys.RENDER_COUNT] += 1  # as WorkbenchApp.push does
         self.app.frame_changed()
 
     def on_scrub(self, **_) -> None:
@@ -167,39 +210,131 @@ class TimelinePanel(Panel):
         self.show_frame(interactive=True)
 
     async def _play(self, playback: int) -> None:
-        """Show the frame due by the wall clock at each tick until paused (or replaced)."""
-        ws, s = self.ws, self.state
+        """Show the frame due by the wall clock until paused (or replaced).
+
+        The next frame is made (posed, rendered, encoded) as soon as the last one is sent:
+        the frame due when it can be shown (made, and the picture on its way shown), held
+        until then, and sent when the page has shown the last one; made too late, it is
+        dropped and the frame due then is made instead.
+        """
+        ws, s, scene = self.ws, self.state, self.app.scene
         tl = ws.timeline
         n, period = len(tl.frames), 1.0 / tl.fps
         first, t0 = ws.frame_index, time.monotonic()
+        self._shown, self._ahead, self._stats = ws.frame_index, None, None
+        last = 0  # the tick (frames since Play) of the last frame sent
         shown = skipped = 0
+        scene.hold_stills = True  # a full-size picture only at Pause
         while s[keys.PLAYING] and ws.timeline is tl and self._playback == playback:
-            due = int((time.monotonic() - t0) / period)  # frames since Play
-            target = (first + due) % n
-            if self.app.scene.busy:  # the page has not shown the last frame yet: skip
-                pass
-            elif target != ws.frame_index or not ws.use_timeline:
-                behind = (target - ws.frame_index) % n
-                with s:
-                    try:
+            now = time.monotonic()
+            tick = int((now - t0) / period)
+            ahead = self._ahead
+            if ahead is not None and (ahead.generation != scene.generation
+                                      or ahead.tick < tick - MAX_LATE_FRAMES):
+                ahead = self._ahead = None  # something else was drawn since, or too late
+            try:
+                if ahead is None and not ws.draws_in_place:  # a plugin's layer: the usual way
+                    target = (first + tick) % n
+                    if not scene.busy and (target != self._shown or not ws.use_timeline):
                         ws.set_frame(target)
-                    except RigNotReady:  # the playback waits for the rig
-                        first, t0 = ws.frame_index, time.monotonic()
-                    except WorkbenchError as exc:
-                        self.fail(exc)
-                        s[keys.PLAYING] = False
-                        break
-                    else:
-                        self.show_frame(interactive=True)  # sent before the next tick
-                        shown += 1
-                        skipped += max(0, behind - 1)
-                        elapsed = time.monotonic() - t0
-                        s[keys.PLAY_STATS] = {"shown": shown, "skipped": skipped,
-                                              "fps": round(shown / max(elapsed, period), 1)}
-            next_due = t0 + (int((time.monotonic() - t0) / period) + 1) * period
-            # while a picture is on its way, look again soon: the page may take it any time
-            wait = 0.005 if self.app.scene.busy else next_due - time.monotonic()
-            await asyncio.sleep(max(0.001, wait))
+                        with s:
+                            self.show_frame(interactive=True)
+                        self._shown = target
+                        skipped += max(0, tick - last - 1)
+                        shown, last = shown + 1, tick
+                elif ahead is None and (RENDER_AHEAD or not scene.busy):
+                    # due when it is made and the page has shown the picture on its way
+                    made_at = now + self._make_estimate()
+                    due = int((max(made_at, scene.expected_free()) - t0) / period)
+                    due = max(last + 1, min(due, tick + MAX_AHEAD_FRAMES))
+                    self._ahead = self._make(due, (first + due) % n)
+                    if self._ahead is not None:
+                        continue  # making it took time: look at the clock again
+                elif ahead is not None and not scene.busy and ahead.tick <= tick:
+                    self._ahead = None
+                    stats = {"shown": shown + 1, "skipped": skipped + max(0, ahead.tick - last - 1),
+                             "fps": round((shown + 1) / max(time.monotonic() - t0, period), 1),
+                             "ms": scene.timing_summary()}
+                    if self._send(ahead, stats):
+                        shown, skipped, last = stats["shown"], stats["skipped"], ahead.tick
+                        continue
+            except RigNotReady:  # the playback waits for the rig
+                self._ahead = None
+                first, t0, last = ws.frame_index, time.monotonic(), 0
+            except WorkbenchError as exc:
+                self.fail(exc)
+                s[keys.PLAYING] = False
+                s.flush()
+                break
+            now = time.monotonic()
+            if self._ahead is None:  # the next tick
+                wake = t0 + (int((now - t0) / period) + 1) * period
+            elif scene.busy:  # until the page shows the last picture, or the held one is late
+                wake = t0 + (self._ahead.tick + MAX_LATE_FRAMES + 1) * period
+            else:  # until the held frame is due
+                wake = t0 + self._ahead.tick * period
+            if scene.busy:
+                await scene.until_free(wake - now)
+            else:
+                await asyncio.sleep(max(0.001, wake - now))
+        if self._playback == playback:  # not ended by Pause or a new file (they stop it)
+            self._stop(tl)
+
+    def _make_estimate(self) -> float:
+        """How long making a frame's picture takes (s): the median of the last frames'."""
+        made = [t["pose"] + t["render"] + t["grab"] + t["jpeg"]
+                for t in self.app.scene.timing if "pose" in t]
+        return statistics.median(made) / 1000 if made else 0.04
+
+    def _make(self, tick: int, index: int) -> _Ahead | None:
+        """Pose frame ``index`` and make its interactive picture, not sent (``None``: no
+        page listens)."""
+        ws, scene = self.ws, self.app.scene
+        t0 = time.perf_counter()
+        ws.set_frame(index)
+        ws.draw()  # in place: the mesh points moved
+        pose = 1000 * (time.perf_counter() - t0)
+        picture = scene.make_picture(INTERACTIVE_SCALE, tag=index)
+        if picture is None:
+            return None
+        picture.timing = {"pose": pose, **picture.timing}
+        return _Ahead(tick, index, picture, scene.generation)
+
+    def _send(self, ahead: _Ahead, stats: dict) -> bool:
+        """Send a made frame; the page's frame number, slider, track cursor, FAP sliders
+        and ``stats`` follow at most every :data:`PAGE_UPDATE_S` (and at Pause)."""
+        if self.ws.frame_index != ahead.index:  # e.g. made again since: pose it back
+            self.ws.set_frame(ahead.index)
+            self.ws.draw()
+        if not self.app.scene.publish_interactive(ahead.picture):
+            return False
+        self._shown, self._stats = ahead.index, stats
+        now = time.monotonic()
+        if now - self._page_updated >= PAGE_UPDATE_S:
+            self._page_updated = now
+            s = self.state
+            with s:  # at once, while the workspace is on this frame (the sliders' handlers)
+                s[keys.PLAY_STATS] = stats
+                self.show_frame(interactive=True, send=False)
+        return True
+
+    def _stop(self, tl) -> None:
+        """The playback of timeline ``tl`` ended: a frame made ahead is dropped, the workspace
+        goes back to the frame on screen, whose full-size picture follows."""
+        self._ahead = None
+        self.app.scene.hold_stills = False
+        ws = self.ws
+        if ws.timeline is not tl or not ws.use_timeline:
+            return  # a new file, or the sliders: they draw their own picture
+        if ws.frame_index != self._shown:
+            try:
+                ws.set_frame(self._shown)
+            except WorkbenchError:
+                return
+        with self.state:
+            if self._stats is not None:
+                self.state[keys.PLAY_STATS] = self._stats
+            self.show_frame()  # full size
 
     def toggle_play(self) -> None:
         if self.ws.timeline is None:
@@ -207,9 +342,11 @@ class TimelinePanel(Panel):
             return
         playing = not self.state[keys.PLAYING]
         self.state[keys.PLAYING] = playing
-        self._playback += 1
+        self._playback += 1  # ends the running loop
         if playing:
             asyncio.ensure_future(self._play(self._playback))
+        else:  # at once, not when the loop next wakes
+            self._stop(self.ws.timeline)
 
     # -- widgets ---------------------------------------------------------------
     def ui(self) -> None:
