@@ -13,6 +13,7 @@ from __future__ import annotations
 import os
 import statistics
 
+import numpy as np
 import pytest
 from browsing import (
     PAGE_TIMEOUT_MS,
@@ -100,28 +101,44 @@ def test_serve_fap_opens_the_file_at_frame_0_with_its_tracks(page):
     docs_screenshot(page, "workbench")
 
 
-def test_playback_keeps_wall_clock_time_and_pause_stops_on_the_frame_shown(page):
-    """Space plays at the file's 25 fps by the clock (frames skipped, not queued); Space
-    again pauses, and at most the picture already on its way arrives after that."""
+def _play_for(page, seconds_ms: int) -> dict:
+    """Space, ``seconds_ms`` of playback, Space; returns what the page saw: ``start`` (index
+    of the first picture after Play in ``window.__pictures``), ``t0`` (Play pressed),
+    ``t_press`` (Pause pressed), ``t_pause`` (the page shows it paused), ``paused_at`` (the
+    frame label then)."""
     _unfocus(page)
     start, t0 = len(_pictures(page)), _now(page)
     page.keyboard.press("Space")
     page.locator("#play-btn .mdi-pause").wait_for()
     page.wait_for_function("(n) => window.__pictures.length > n + 3", arg=start)
-    page.wait_for_timeout(2000)  # a stretch of playback to count pictures over
+    page.wait_for_timeout(seconds_ms)  # a stretch of playback to count pictures over
     _unfocus(page)
+    t_press = _now(page)
     page.keyboard.press("Space")
     page.locator("#play-btn .mdi-play").wait_for()
     t_pause = _now(page)  # the page knows it paused
-    paused_at = _frame(page)
-    pictures = _pictures(page)
-    played = [t for t in pictures[start:] if t <= t_pause]
+    return {"start": start, "t0": t0, "t_press": t_press, "t_pause": t_pause,
+            "paused_at": _frame(page)}
+
+
+def _state(page, key: str):
+    return page.evaluate("(k) => window.trame.state.get(k)", key)
+
+
+def test_playback_keeps_wall_clock_time_and_pause_stops_on_the_frame_shown(page):
+    """Space plays at the file's 25 fps by the clock (frames skipped, not queued); Space
+    again pauses, and at most the picture already on its way arrives after that."""
+    run = _play_for(page, 2000)
+    t0, t_pause, paused_at = run["t0"], run["t_pause"], run["paused_at"]
+    played = [t for t in _pictures(page)[run["start"]:] if t <= t_pause]
     elapsed_s = (t_pause - t0) / 1000
     page.wait_for_timeout(1000)  # anything still queued would arrive now
     late = [t for t in _pictures(page) if t > t_pause]
     # frames are sent as smaller interactive pictures; after Pause the full-size picture of
     # the frame shown follows (not another frame), and at most the frame on its way
-    late_frames = [t for t in page.evaluate("window.__small") if t > t_pause]
+    small = page.evaluate("window.__small")
+    late_frames = [t for t in small if t > t_pause]
+    after_press = [t for t in small if t > run["t_press"]]
     assert _frame(page) == paused_at  # the label stays on the frame shown
     assert len(late_frames) <= 1, f"{len(late_frames)} frames arrived after Pause"
     assert len(late) <= 2, f"{len(late)} pictures arrived after Pause"
@@ -130,9 +147,64 @@ def test_playback_keeps_wall_clock_time_and_pause_stops_on_the_frame_shown(page)
     behind = (25 * elapsed_s - (paused_at - 1)) % 108
     assert min(behind, 108 - behind) <= 25, (paused_at, elapsed_s)
     fps = len(played) / elapsed_s
+    stats = _state(page, "play_stats")
     print(f"\nplayback: {fps:.1f} frames/s shown in the page at 25 fps ({len(played)} "
-          f"pictures in {elapsed_s:.2f} s), {len(late_frames)} frames after Pause; "
-          f"load average {os.getloadavg()[0]:.2f}")
+          f"pictures in {elapsed_s:.2f} s), {len(after_press)} frames after the Pause key, "
+          f"{len(late_frames)} after the page showed Pause; server medians (ms) "
+          f"{stats['ms']}; load average {os.getloadavg()[0]:.2f}")
+
+
+def test_playback_sends_frames_in_order_on_the_clock_and_the_page_gets_each(page):
+    """The server's log of the frames it sent (``play_log``, set at Pause): each is the
+    frame due by the clock when it was sent (at most one frame late: frames are skipped,
+    none queued), in order, each a frame later than the last; the page received a picture
+    for each, and no other (the full-size one after Pause aside)."""
+    from workbench.app.panels.timeline import MAX_LATE_FRAMES
+
+    run = _play_for(page, 1500)
+    page.wait_for_timeout(1000)  # the last frame's picture and the full-size one
+    log = _state(page, "play_log")
+    frames, period, first = log["frames"], 1 / log["fps"], log["first"]
+    assert len(frames) >= 3, frames
+    ticks = [f[0] for f in frames]
+    assert ticks == sorted(set(ticks)), ticks  # in order, none twice
+    for tick, index, sent_s in frames:
+        assert index == (first + tick) % 108
+        # never before its time (a small margin for rounding) and never queued behind
+        assert tick * period - 0.001 <= sent_s < (tick + MAX_LATE_FRAMES + 1) * period, (
+            tick, sent_s)
+    small = [t for t in page.evaluate("window.__small") if t > run["t0"]]
+    assert len(small) == len(frames), (len(small), len(frames))
+    # the page's frame is the last frame sent
+    assert run["paused_at"] == frames[-1][1] + 1 == _frame(page)
+
+
+def test_after_pause_the_picture_is_the_frame_the_page_says(page):
+    """Paused, the view shows the frame its label names: the same picture as that frame
+    drawn again (step back and forward), and closer to it than to the frame before."""
+    run = _play_for(page, 1200)
+    paused_at = run["paused_at"]
+    page.wait_for_timeout(1000)
+    shown = wait_for_picture(page)  # the full-size picture of the paused frame
+    assert _frame(page) == paused_at
+
+    def step(button: str) -> np.ndarray:
+        n = len(_pictures(page))
+        page.locator(button).click()
+        # the step's interactive picture, then its full-size one
+        page.wait_for_function("(n) => window.__pictures.length >= n + 2", arg=n)
+        return wait_for_picture(page)
+
+    before = step("#step-back")
+    assert _frame(page) == paused_at - 1
+    again = step("#step-forward")
+    assert _frame(page) == paused_at
+
+    def differing(a, b) -> float:  # pixels that differ by more than JPEG noise
+        return float((np.abs(a.astype(int) - b.astype(int)).max(axis=2) > 8).mean())
+
+    assert differing(shown, again) < 0.002, differing(shown, again)
+    assert differing(shown, again) <= differing(shown, before)
 
 
 def test_slider_to_picture_latency(page):

@@ -43,6 +43,12 @@ MAX_AHEAD_FRAMES = 2
 #: update costs headless Chromium (no GPU) about as much CPU as the picture itself.
 PAGE_UPDATE_S = 0.2
 
+#: The state key of the last playback's frames, set at Pause (no widget shows it: tests and
+#: scripts read it): ``{"fps", "first", "frames": [[tick, index, seconds since Play], ...]}``
+#: for each frame sent, at most :data:`PLAY_LOG_LENGTH` (the first ones).
+PLAY_LOG = "play_log"
+PLAY_LOG_LENGTH = 2000
+
 #: Most FAP tracks drawn under the timeline (the ones that move most).
 MAX_TRACKS = 8
 #: Track colours (one per drawn FAP, in order).
@@ -126,6 +132,8 @@ class TimelinePanel(Panel):
         self._shown = 0  # the frame whose picture was sent last
         self._page_updated = 0.0  # when playback last updated the page's frame number
         self._stats: dict | None = None  # the playback's counts, as of the last frame sent
+        self._log: dict = {}  # PLAY_LOG of the running playback
+        self._t0 = 0.0  # when it started (time.monotonic())
 
     def bind(self) -> None:
         s = self.state
@@ -137,6 +145,7 @@ class TimelinePanel(Panel):
         s[keys.FRAME_NUMBER] = None
         s[keys.PLAYING] = False
         s[keys.PLAY_STATS] = None
+        s[PLAY_LOG] = None
         s.change(keys.FAP_UPLOAD)(self.on_upload)
         s.change(keys.FRAME_INDEX)(self.on_scrub)
         self.ctrl.step = self.step
@@ -222,6 +231,8 @@ class TimelinePanel(Panel):
         n, period = len(tl.frames), 1.0 / tl.fps
         first, t0 = ws.frame_index, time.monotonic()
         self._shown, self._ahead, self._stats = ws.frame_index, None, None
+        self._log = {"fps": tl.fps, "first": first, "frames": []}
+        self._t0 = t0
         last = 0  # the tick (frames since Play) of the last frame sent
         shown = skipped = 0
         scene.hold_stills = True  # a full-size picture only at Pause
@@ -242,6 +253,8 @@ class TimelinePanel(Panel):
                         self._shown = target
                         skipped += max(0, tick - last - 1)
                         shown, last = shown + 1, tick
+                        if len(self._log["frames"]) < PLAY_LOG_LENGTH:
+                            self._log["frames"].append([tick, target, round(now - t0, 4)])
                 elif ahead is None and (RENDER_AHEAD or not scene.busy):
                     # due when it is made and the page has shown the picture on its way
                     made_at = now + self._make_estimate()
@@ -261,6 +274,7 @@ class TimelinePanel(Panel):
             except RigNotReady:  # the playback waits for the rig
                 self._ahead = None
                 first, t0, last = ws.frame_index, time.monotonic(), 0
+                self._log, self._t0 = {"fps": tl.fps, "first": first, "frames": []}, t0
             except WorkbenchError as exc:
                 self.fail(exc)
                 s[keys.PLAYING] = False
@@ -310,6 +324,8 @@ class TimelinePanel(Panel):
             return False
         self._shown, self._stats = ahead.index, stats
         now = time.monotonic()
+        if len(self._log["frames"]) < PLAY_LOG_LENGTH:
+            self._log["frames"].append([ahead.tick, ahead.index, round(now - self._t0, 4)])
         if now - self._page_updated >= PAGE_UPDATE_S:
             self._page_updated = now
             s = self.state
@@ -334,6 +350,7 @@ class TimelinePanel(Panel):
         with self.state:
             if self._stats is not None:
                 self.state[keys.PLAY_STATS] = self._stats
+            self.state[PLAY_LOG] = self._log
             self.show_frame()  # full size
 
     def toggle_play(self) -> None:
