@@ -148,7 +148,7 @@ def animate(
     view: ViewOpt = View.front,
     method: MethodOpt = "workbench",
     rigid: RigidOpt = None,
-    antialias: AntialiasOpt = Antialias.fxaa,
+    antialias: AntialiasOpt = Antialias.none,
     no_untangle: NoUntangleOpt = False,
 ) -> None:
     """Play a .fap file on a model into an MP4 video or PNG frames (with a progress bar)."""

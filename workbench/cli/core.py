@@ -91,14 +91,14 @@ MethodOpt = Annotated[
 
 
 class Antialias(str, Enum):
-    fxaa = "fxaa"
     none = "none"
+    fxaa = "fxaa"
     msaa = "msaa"
 
 
 AntialiasOpt = Annotated[Antialias, typer.Option(
-    "--antialias", help="Edges of video frames: fxaa (smoothed), none (fastest), msaa (the "
-    "stills' multisampling, slowest).")]
+    "--antialias", help="Edges of video frames: none (fastest: video rate), fxaa (smoothed, "
+    "half the rate without a GPU), msaa (the stills' multisampling, slowest).")]
 
 
 class Table_(str, Enum):

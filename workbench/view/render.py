@@ -575,8 +575,8 @@ def layer_image(
 
 # -- animation -----------------------------------------------------------------
 
-#: Anti-aliasing of animation frames: the default first, then the fastest, then the stills'.
-FRAME_ANTIALIASING = ("fxaa", "none", "msaa")
+#: Anti-aliasing of animation frames, fastest first (the default), the stills' last.
+FRAME_ANTIALIASING = ("none", "fxaa", "msaa")
 
 
 def set_frame_antialiasing(pl: pv.Plotter, antialias: str) -> None:
@@ -606,7 +606,7 @@ def animate(
     view: str = "front",
     n_frames: int | None = None,
     progress: bool = True,
-    antialias: str = "fxaa",
+    antialias: str = "none",
 ) -> Path:
     """Render FAP frames on a rigged model to an MP4 file or a folder of PNGs.
 
@@ -636,8 +636,9 @@ def animate(
     progress
         Show a rich progress bar.
     antialias
-        One of :data:`FRAME_ANTIALIASING`: ``"fxaa"`` (smoothed edges),
-        ``"none"`` (fastest), or ``"msaa"`` (the stills' multisampling, slowest).
+        One of :data:`FRAME_ANTIALIASING`: ``"none"`` (edges as they fall, at video
+        rate), ``"fxaa"`` (smoothed edges; on llvmpipe about half the frame rate), or
+        ``"msaa"`` (the stills' multisampling, slowest).
 
     Returns
     -------
