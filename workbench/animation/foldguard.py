@@ -17,7 +17,7 @@ guard catches what is left in a frame, after them:
    one violated triangle's constraint after the other (Kaczmarz sweeps, :func:`_project`).
    ``n . n0`` is bilinear in a triangle's corners, so each projection is a short step
    along its gradient and the sweeps end near the pose, moving only what folds: on the
-   generic-b worst frames 11-270 vertices by 0.5-3 mm. A harmonic or biharmonic fill of
+   generic-b worst frames 36-254 vertices by 0.7-6.3 mm. A harmonic or biharmonic fill of
    the displacement over the same patches (mean-value weights) was tried first: it
    changed 100-1 200 vertices by up to 10 mm and still left 4-48 triangles flipped beside
    the pinned points, whose fans such a fill turns into spikes. The pinned vertices keep
@@ -57,7 +57,7 @@ KEEP = 0.1
 SWEEPS = 2000
 #: A violated triangle is projected onto ``AIM * KEEP`` rather than onto the bound itself,
 #: so that its neighbours' next steps do not undo it at once (on the generic-b worst frames
-#: 5 times fewer sweeps than 1.0, the same vertices moved, by at most 0.6 mm more).
+#: 5 times fewer sweeps than 1.0, about as many vertices moved, by at most 0.6 mm more).
 AIM = 1.1
 
 _EYE3 = np.eye(3)
