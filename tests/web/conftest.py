@@ -72,11 +72,13 @@ def workdir(tmp_path_factory) -> Path:
     return tmp_path_factory.mktemp("work").resolve()
 
 
-def start_server(args: list[str], log: Path, url: str | None = None):
+def start_server(args: list[str], log: Path, url: str | None = None,
+                 env: dict[str, str] | None = None):
     """Start ``python -m workbench.app ARGS --port P`` and wait until ``url`` (default the
-    page on loopback) answers; yields (url, process); stopped afterwards."""
+    page on loopback) answers; yields (url, process); stopped afterwards. ``env``: more
+    environment variables for the server."""
     port = _free_port()
-    env = dict(os.environ, VTK_DEFAULT_OPENGL_WINDOW="vtkEGLRenderWindow")
+    env = dict(os.environ, VTK_DEFAULT_OPENGL_WINDOW="vtkEGLRenderWindow", **(env or {}))
     with open(log, "wb") as out:
         proc = subprocess.Popen(
             [sys.executable, "-m", "workbench.app", *args, "--port", str(port)],
