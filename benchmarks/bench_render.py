@@ -2,13 +2,15 @@
 
 Times, in the same run, on generic-b (15.5k skin vertices plus eyeballs, teeth and tongue):
 
-- ``animate --antialias none`` and ``fxaa``: :func:`workbench.view.render.animate`
-  writing an MP4 of the frames (pose the rig, update the meshes' points in place, render
-  without or with FXAA, read the image back, encode with H.264: everything
-  ``facewb animate`` does per frame);
-- ``bare VTK, no MSAA``: a plain PyVista plotter re-rendering one static sphere of the
-  same vertex count and reading the image back, multisampling off (the floor set by
-  VTK/Mesa on this machine);
+- ``animate --antialias none`` (the default) and ``fxaa``:
+  :func:`workbench.view.render.animate` writing an MP4 of the frames (pose the rig in a
+  second thread, update the meshes' points and normals in place, render without or with
+  FXAA, read the image back, encode with H.264 in a third: everything ``facewb animate``
+  does per frame);
+- ``bare VTK, no MSAA``: a plotter with the workbench's lights re-rendering one static
+  sphere of the same vertex count and reading the image back, multisampling off (the
+  floor set by VTK/Mesa on this machine; PyVista's default five-light kit would add
+  about half again);
 - ``bare VTK, MSAA``: the same with PyVista's default multisampling (8 samples), the
   quality of the stills.
 
@@ -51,16 +53,16 @@ def time_bare(n_vertices: int, n_frames: int, size, multi_samples: int | None) -
     """Seconds per frame of render + read-back of a static sphere of ``n_vertices``."""
     res = int(np.sqrt(n_vertices / 2))
     sphere = pv.Sphere(theta_resolution=2 * res, phi_resolution=res)
-    pl = pv.Plotter(off_screen=True, window_size=list(size))
+    pl = render.make_plotter(size)
     if multi_samples is not None:
         pl.ren_win.SetMultiSamples(multi_samples)  # before the first render
     try:
-        pl.add_mesh(sphere, smooth_shading=True)
-        pl.screenshot(return_img=True)
+        pl.add_mesh(sphere, smooth_shading=True, specular=0.15, specular_power=12.0)
+        render.snapshot(pl)
         t = time.perf_counter()
         for _ in range(n_frames):
             pl.render()
-            pl.screenshot(return_img=True)
+            render.snapshot(pl)
         return (time.perf_counter() - t) / n_frames
     finally:
         pl.close()
