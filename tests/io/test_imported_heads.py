@@ -47,7 +47,7 @@ def _check_lid(model, rig, fap: str, value: float, folds: bool = False) -> dict:
     eye, lid = LIDS[fap]
     op = eye_openings(model)[eye]
     other = op.lower if lid == "upper" else op.upper
-    posed = rig.pose({fap: value})
+    posed = rig.pose({fap: value}, untangle=False)  # the lid correction, not the guard
     changes = pose_changes(model, posed)
     skin = model.skin
     if not folds:
@@ -91,7 +91,7 @@ def test_lids_of_a_head_without_corner_points(fap, value):
     m, rig = _cornerless("generic-a")
     changes = _check_lid(m, rig, fap, value)
     full = resolve_model("generic-a")
-    want = pose_changes(full, build_rig(full).pose({fap: value}))
+    want = pose_changes(full, build_rig(full).pose({fap: value}, untangle=False))
     assert changes == want
 
 
@@ -107,7 +107,8 @@ def test_song_eyelashes_move_with_their_lid(song):
     assert np.abs(d[~left]).max() == 0.0
     assert np.abs(posed[lower.name] - lower.vertices).max() < 0.05 * lid_drop
     # raising an eyebrow does not pull the lashes off the lid
-    assert pose_changes(m, rig.pose({"raise_l_i_eyebrow": 200}))[upper.name].flipped_triangles == 0
+    raised = rig.pose({"raise_l_i_eyebrow": 200}, untangle=False)
+    assert pose_changes(m, raised)[upper.name].flipped_triangles == 0
 
 
 def test_pose_report_and_what_is_missing(song, tmp_path):

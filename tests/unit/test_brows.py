@@ -83,7 +83,7 @@ def test_generic_b_squeezed_brows_fold_less_and_points_move_exactly(generic_b_ri
     D = m.displacement
     uncorrected = skin.vertices + rig.W @ D
     before = len(flipped_faces_against(skin.vertices, uncorrected, skin.faces))
-    posed = rig.pose(m)
+    posed = rig.pose(m, untangle=False)  # the correction itself, not the fold guard
     after = pose_changes(model, posed)[skin.name].flipped_triangles
     assert before > 50  # the mechanism: the two brows' weights overlap over the nose
     assert after <= before // 4
@@ -112,7 +112,7 @@ def test_generic_b_lowered_brows_fold_no_more(generic_b_rig):
     m = motion(rig.kinematics, {"raise_l_i_eyebrow": -255, "raise_r_i_eyebrow": -255})
     D = m.displacement
     before = len(flipped_faces_against(skin.vertices, skin.vertices + rig.W @ D, skin.faces))
-    posed = rig.pose(m)
+    posed = rig.pose(m, untangle=False)  # the correction itself, not the fold guard
     assert before > 10
     assert pose_changes(model, posed)[skin.name].flipped_triangles == 0
     vertical = [c for c in brow_corrections(rig) if c.direction[1] == 1.0]

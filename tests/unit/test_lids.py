@@ -109,5 +109,5 @@ def test_correct_lids_leaves_poses_without_lid_motion_alone():
     rig = build_rig(resolve_model("generic-a"))
     assert {c.point for c in lid_corrections(rig)} <= {"3.1", "3.2", "3.3", "3.4"}
     m = rig.motion({"open_jaw": 300})
-    posed = {k: np.array(v) for k, v in rig.pose(m).items()}
+    posed = {k: np.array(v) for k, v in rig.pose(m, untangle=False).items()}
     assert correct_lids(rig, posed, m.displacement) is posed

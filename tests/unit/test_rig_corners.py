@@ -167,7 +167,7 @@ def generic():
 
 def flipped(rig, values) -> int:
     skin = rig.model.skin
-    posed = rig.pose(values, head=False)[skin.name]
+    posed = rig.pose(values, head=False, untangle=False)[skin.name]  # the rig's own
     return len(flipped_faces_against(skin.vertices, posed, skin.faces))
 
 
@@ -182,7 +182,7 @@ def test_moving_a_mouth_corner_folds_no_skin(generic, name):
         frame = frame_from_values(values)
         # the frame does move the corners
         v = rig.model.feature_point("8.3").vertex
-        moved = rig.pose(frame, head=False)["skin"][v] - rig.model.skin.vertices[v]
+        moved = rig.pose(frame, head=False, untangle=False)["skin"][v] - rig.model.skin.vertices[v]
         assert np.linalg.norm(moved) > 1.0, rig.model.name
         assert flipped(rig, frame) <= most, (rig.model.name, name, flipped(rig, frame))
 

@@ -82,7 +82,8 @@ def test_crystal_emotions_frame_4_leaves_the_cheeks_smooth(third_party, generic,
     assert values[41] == values[42] == pytest.approx(-241.132)
     for rig in (*generic.values(), song_rig):
         m = rig.model
-        pairs, growth = dihedral_growth(rig, rig.pose(values, head=False)[m.skin.name])
+        posed = rig.pose(values, head=False, untangle=False)[m.skin.name]
+        pairs, growth = dihedral_growth(rig, posed)
         names = list(m.feature_points)
         _, near = cKDTree([m.position(k) for k in names]).query(
             m.skin.vertices[pairs].mean(axis=1))
@@ -102,7 +103,7 @@ def test_a_strong_brow_raise_turns_no_triangle_over(third_party, generic, scale)
     assert brows[31:37].min() >= scale * 249
     for rig in generic.values():
         skin = rig.model.skin
-        posed = rig.pose(brows, head=False)[skin.name]
+        posed = rig.pose(brows, head=False, untangle=False)[skin.name]
         v43 = rig.model.feature_point("4.3").vertex
         assert posed[v43, 1] > skin.vertices[v43, 1]
         flipped = flipped_faces_against(skin.vertices, posed, skin.faces)
@@ -142,7 +143,7 @@ def test_model_independence_on_generic_a_generic_b_and_song(generic, song_rig):
             D = mo.displacement
             unit = k.fapu.unit(f.units)
             in_fapu.append({p: D[k.index(p)] / unit for p in k.fp_ids})
-            posed = rig.pose(mo, head=False)[m.skin.name]
+            posed = rig.pose(mo, head=False, untangle=False)[m.skin.name]
             by_vertex: dict[int, list[str]] = {}
             for fp in m.feature_points.values():
                 if fp.bound and fp.part == m.skin.name:
@@ -174,7 +175,8 @@ def test_song_lip_corners_move_by_the_mean_of_their_two_points(song_rig):
     assert any("2.4, 8.3 share skin vertex" in n for n in song_rig.notes)
     mw = k.fapu.unit("MW")
     for a, b, want in ((100, -100, 0.0), (100, 300, 200.0)):
-        d = song_rig.pose({6: a, 53: b}, head=False)[m.skin.name][v] - m.skin.vertices[v]
+        posed = song_rig.pose({6: a, 53: b}, head=False, untangle=False)[m.skin.name]
+        d = posed[v] - m.skin.vertices[v]
         np.testing.assert_allclose(d, [want * mw, 0, 0], atol=1e-12)
 
 
@@ -187,7 +189,7 @@ def test_open_jaw_barely_moves_the_red_lower_lip(generic):
 
     for rig in generic.values():
         m = rig.model
-        U = rig.pose({3: 400}, head=False)[m.skin.name] - m.skin.vertices
+        U = rig.pose({3: 400}, head=False, untangle=False)[m.skin.name] - m.skin.vertices
         d21 = U[m.feature_point("2.1").vertex, 1]
         assert d21 < 0
         rows = red_lower_lip(rig)
@@ -207,7 +209,8 @@ def test_candide3_rigs_with_its_closed_mouth(third_party):
     assert any("coincident vertices" in n for n in rig.notes)
     V0 = m.skin.vertices
     mns = rig.kinematics.fapu.MNS0 / 1024
-    d = rig.pose({5: -300})[m.skin.name] - V0  # raise_b_midlip down: the lower lip only
+    # raise_b_midlip down: the lower lip only
+    d = rig.pose({5: -300}, untangle=False)[m.skin.name] - V0
     np.testing.assert_allclose(d[m.feature_point("2.3").vertex], [0, -300 * mns, 0],
                                atol=1e-12 * m.size)
     assert not d[m.feature_point("2.2").vertex].any()
