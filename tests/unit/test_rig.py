@@ -1,5 +1,8 @@
 """The rig on synthetic faces of known geometry (``slit_face``).
 
+The method's own displacement (``untangle=False``) except in (a), which shows that the fold
+guard keeps every FAP's motion of its point exact.
+
 (a) every supported FAP moves its point along its axis by value x FAPU, exactly;
 (b) model independence: two meshes of different resolution and connectivity move
     each feature point by the same amount in FAPU;
@@ -116,7 +119,7 @@ def test_model_independence_same_faps_same_motion_in_fapu(coarse, fine, values):
     values = {k: abs(v) if mpeg4.fap(k).direction == "U" else v for k, v in values.items()}
     motions = []
     for rig in (coarse, fine):
-        posed = rig.pose(values)
+        posed = rig.pose(values, untangle=False)
         moved = {}
         for k, fp in rig.model.feature_points.items():
             if fp.part != "skin":
@@ -148,7 +151,7 @@ def test_model_independence_per_fap(coarse, fine):
         out = []
         for rig in (coarse, fine):
             fp = rig.model.feature_point(f.fp)
-            posed = rig.pose({f.number: 250})
+            posed = rig.pose({f.number: 250}, untangle=False)
             out.append((posed[fp.part][fp.vertex] - rig.model.position(f.fp))
                        / fapu_unit(rig, f.units))
         np.testing.assert_allclose(out[0], out[1], rtol=1e-12, atol=1e-12)
@@ -195,8 +198,8 @@ def test_upper_lip_faps_never_move_the_lower_lip_and_vice_versa(h, diagonal, met
     upper_values = {4: -200, 8: -200, 9: -200, 51: -200, 55: -200, 56: -200}
     lower_values = {5: -300, 10: -300, 11: -300, 52: -300, 57: -300, 58: -300}
     V0 = rig.model.skin.vertices
-    up = rig.pose(upper_values)["skin"] - V0
-    lo = rig.pose(lower_values)["skin"] - V0
+    up = rig.pose(upper_values, untangle=False)["skin"] - V0
+    lo = rig.pose(lower_values, untangle=False)["skin"] - V0
     assert not up[info["lower_lip"]].any()
     assert not lo[info["upper_lip"]].any()
     assert np.abs(up[info["upper_lip"]]).max() > 0 and np.abs(lo[info["lower_lip"]]).max() > 0
@@ -211,8 +214,8 @@ def test_eyelids_are_separated_too(fine):
     for side, top, bottom in (("l", 19, 21), ("r", 20, 22)):
         b = info["eye_border"][side]
         upper_lid, lower_lid = b[V0[b, 1] > EYE[1] + 1], b[V0[b, 1] < EYE[1] - 1]
-        assert not (fine.pose({top: 500})["skin"] - V0)[lower_lid].any()
-        assert not (fine.pose({bottom: 500})["skin"] - V0)[upper_lid].any()
+        assert not (fine.pose({top: 500}, untangle=False)["skin"] - V0)[lower_lid].any()
+        assert not (fine.pose({bottom: 500}, untangle=False)["skin"] - V0)[upper_lid].any()
 
 
 # -- (d) ------------------------------------------------------------------------------
@@ -365,7 +368,7 @@ def border_gradient_jump(rig, fp_id, fap):
     inside it; triangles touching a feature point are left out (the Sibson cone)."""
     m = rig.model
     V, F = m.skin.vertices, m.skin.faces
-    U = rig.pose({fap: 200}, head=False)["skin"] - V
+    U = rig.pose({fap: 200}, head=False, untangle=False)["skin"] - V
     U /= np.linalg.norm(U[m.feature_point(fp_id).vertex])
     inside = rig.weights(fp_id) > 0
     whole, some = inside[F].all(axis=1), inside[F].any(axis=1)
@@ -539,7 +542,7 @@ def test_the_red_lower_lip_moves_as_a_whole(generic_rigs):
         want = -300 * rig.kinematics.fapu.MNS0 / 1024
         rows = red_lower_lip(rig)
         assert len(rows) >= 8
-        dy = rig.pose(values)["skin"][rows, 1] - rig.model.skin.vertices[rows, 1]
+        dy = rig.pose(values, untangle=False)["skin"][rows, 1] - rig.model.skin.vertices[rows, 1]
         assert dy.max() < 0.5 * want < 0, (rig.model.name, dy.max() / want)
         assert dy.min() > 1.1 * want, rig.model.name
 
@@ -562,7 +565,7 @@ def test_xface_joy_frame_75_smiles(third_party, generic_rigs):
     assert values[12] == values[13] == values[59] == values[60] == 150
     for rig in generic_rigs:
         mns = rig.kinematics.fapu.MNS0 / 1024
-        posed = rig.pose(values, head=False)["skin"]
+        posed = rig.pose(values, head=False, untangle=False)["skin"]
         V = rig.model.skin.vertices
         for fp in ("2.4", "2.5", "8.3", "8.4"):
             v = rig.model.feature_point(fp).vertex
@@ -608,13 +611,13 @@ def test_a_closed_slit_with_coincident_lips_rigs_and_keeps_the_lips_apart():
     V0 = m.skin.vertices
     mns = rig.kinematics.fapu.MNS0 / 1024
     for fap, fp, other in ((4, "2.2", "2.3"), (5, "2.3", "2.2")):
-        d = rig.pose({fap: 200})["skin"] - V0
+        d = rig.pose({fap: 200}, untangle=False)["skin"] - V0
         move = d[m.feature_point(fp).vertex]
         sign = -1.0 if fap == 4 else 1.0  # lower_t_midlip moves down, raise_b_midlip up
         np.testing.assert_allclose(move, [0.0, sign * 200 * mns, 0.0], atol=1e-12)
         assert not d[m.feature_point(other).vertex].any()
-    up = rig.pose({4: -200, 8: -200, 9: -200})["skin"] - V0
-    lo = rig.pose({5: -300, 10: -300, 11: -300})["skin"] - V0
+    up = rig.pose({4: -200, 8: -200, 9: -200}, untangle=False)["skin"] - V0
+    lo = rig.pose({5: -300, 10: -300, 11: -300}, untangle=False)["skin"] - V0
     assert not up[info["lower_lip"]].any() and not lo[info["upper_lip"]].any()
 
 
