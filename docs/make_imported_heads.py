@@ -8,6 +8,9 @@
   before the lid weights' correction (``workbench.animation.lids``) and after it.
 - ``docs/img/heads-textured.png``: song untextured and textured, neutral and smiling.
 
+The lid pictures show the rig's own displacement (``untangle=False``): the fold guard
+(``workbench.animation.foldguard``) would repair the "before" folds in the frame.
+
 Needs ``../shared`` (song is third-party and never copied into the repository).
 Run: ``.venv/bin/python docs/make_imported_heads.py``.
 """
@@ -51,8 +54,8 @@ def lid_figure(model) -> Path:
     with mock.patch.object(rig_module, "with_eye_corners", lambda m: m), \
             mock.patch.object(rig_module, "carry_followers", lambda m, out, h: out), \
             mock.patch.object(rig_module, "correct_lids", _uncorrected):
-        before = rig_module.build_rig(model).pose(LID)
-    after = rig_module.build_rig(model).pose(LID)
+        before = rig_module.build_rig(model).pose(LID, untangle=False)
+    after = rig_module.build_rig(model).pose(LID, untangle=False)
     return _before_after(model, [("before: no eye corners, lashes stay", before),
                                  ("after: corners from the eye opening", after)],
                          [model.skin.name], "close_t_l_eyelid = 512", "heads-lids.png")
@@ -97,8 +100,8 @@ def shut_lid_figure(model) -> Path:
     shut = {"close_t_l_eyelid": 1024}
     rig = rig_module.build_rig(model)
     with mock.patch.object(rig_module, "correct_lids", _uncorrected):
-        before = rig.pose(shut)
-    after = rig.pose(shut)
+        before = rig.pose(shut, untangle=False)
+    after = rig.pose(shut, untangle=False)
     return _before_after(model, [("before: the rig's lid weights", before),
                                  ("after: lid weights kept monotone", after)],
                          [model.skin.name, *LASHES], "close_t_l_eyelid = 1024",
