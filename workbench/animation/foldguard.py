@@ -120,10 +120,11 @@ def _flipped(F, n0, P, R, out):  # pragma: no cover - compiled
 @nb.njit(cache=True, error_model="numpy")
 def _project(F, n0, P, free, keep, aim, iterations):  # pragma: no cover - compiled
     """Move the ``free`` vertices of the triangles ``F`` (local indices into ``P``, changed
-    in place) until every ``n . n0 >= keep |n0|^2``: projections onto the linearised
-    constraint of one violated triangle after the other (Kaczmarz; ``n . n0`` is bilinear
+    in place) until every ``n . n0 >= keep |n0|^2``: each violated triangle in turn is
+    projected onto the linearised ``n . n0 = aim |n0|^2`` (Kaczmarz; ``n . n0`` is bilinear
     in a triangle's corners, its gradient at corner ``b`` is ``(c - a) x n0``), sweeps
-    until none is violated. Returns the triangles still violated after the last sweep."""
+    until none is violated or ``iterations`` of them. Returns the triangles still violated
+    after the last sweep."""
     bad = 0
     g = np.zeros((3, 3))
     for _ in range(iterations):
@@ -134,26 +135,26 @@ def _project(F, n0, P, free, keep, aim, iterations):  # pragma: no cover - compi
             u0, u1, u2 = P[b, 0] - P[a, 0], P[b, 1] - P[a, 1], P[b, 2] - P[a, 2]
             v0, v1, v2 = P[c, 0] - P[a, 0], P[c, 1] - P[a, 1], P[c, 2] - P[a, 2]
             s = m0 * (u1 * v2 - u2 * v1) + m1 * (u2 * v0 - u0 * v2) + m2 * (u0 * v1 - u1 * v0)
-            q = m0 * m0 + m1 * m1 + m2 * m2
-            if s >= keep * q:
+            n2 = m0 * m0 + m1 * m1 + m2 * m2
+            if s >= keep * n2:
                 continue
-            target = aim * q
+            target = aim * n2
             bad += 1
             g[1, 0], g[1, 1], g[1, 2] = v1 * m2 - v2 * m1, v2 * m0 - v0 * m2, v0 * m1 - v1 * m0
             g[2, 0], g[2, 1], g[2, 2] = m1 * u2 - m2 * u1, m2 * u0 - m0 * u2, m0 * u1 - m1 * u0
             for k in range(3):
                 g[0, k] = -(g[1, k] + g[2, k])
             den = 0.0
-            for j, q in ((0, a), (1, b), (2, c)):
-                if free[q]:
+            for j, i in ((0, a), (1, b), (2, c)):
+                if free[i]:
                     den += g[j, 0] * g[j, 0] + g[j, 1] * g[j, 1] + g[j, 2] * g[j, 2]
             if den <= 0.0:
                 continue
             lam = (target - s) / den
-            for j, q in ((0, a), (1, b), (2, c)):
-                if free[q]:
+            for j, i in ((0, a), (1, b), (2, c)):
+                if free[i]:
                     for k in range(3):
-                        P[q, k] += lam * g[j, k]
+                        P[i, k] += lam * g[j, k]
         if bad == 0:
             break
     return bad
@@ -235,15 +236,16 @@ class PartGuard:
         P
             (n, 3) posed positions of the part, model units.
         M
-            (4, 4) the rigid transform the pose applied to the part (head rotation, jaw),
-            or ``None``: orientations are compared with the neutral turned by it.
+            (4, 4) the rigid transform the pose applied to the part (head rotation, jaw):
+            orientations are compared with the neutral turned by it; ``None`` for none.
         rings, keep
             See :data:`RINGS`, :data:`KEEP`.
 
         Returns
         -------
         (positions, GuardReport)
-            ``P`` itself when nothing is flipped, else a new array.
+            ``P`` itself when nothing is flipped, else a new array (equal to ``P`` when no
+            patch removed a flipped triangle).
         """
         R = np.eye(3) if M is None else np.asarray(M, np.float64)[:3, :3]
         if not len(self.flipped(P, R)):
@@ -254,7 +256,7 @@ class PartGuard:
         A = self.adjacency()
         seed = np.zeros(len(P), bool)
         seed[F[flips].ravel()] = True
-        best, left, rounds = np.asarray(P, np.float64), flips, 0
+        best, left, rounds = np.array(P, dtype=np.float64), flips, 0
         for k in rings:
             rounds += 1
             free = seed.copy()
