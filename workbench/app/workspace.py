@@ -114,8 +114,9 @@ def _move_mark(pl, names: list[str], position: np.ndarray) -> bool:
     from vtkmodules.vtkRenderingLabel import vtkPointSetToLabelHierarchy
 
     sets = []
+    actors = pl.renderer.actors  # a new dict at each call (1 ms with generic-b's parts)
     for name in names:
-        actor = pl.renderer.actors.get(name)
+        actor = actors.get(name)
         mapper = actor.GetMapper() if actor is not None else None
         if mapper is None or mapper.GetNumberOfInputConnections(0) != 1:
             return False
@@ -630,10 +631,13 @@ class Workspace:
             raise WorkbenchError(f"model {self.model.name!r} has no feature point {fp_id}")
         self.session = self.session.replace(selected_fp=fp_id)
 
-    def feature_point_positions(self) -> tuple[list[str], np.ndarray]:
-        """Ids and current (posed) positions of the primary model's feature points."""
+    def feature_point_positions(
+        self, posed: dict[str, np.ndarray] | None = None
+    ) -> tuple[list[str], np.ndarray]:
+        """Ids and current (posed) positions of the primary model's feature points
+        (``posed``: the vertices by part, when the caller has posed the model already)."""
         model = self.model
-        posed = self._pose()
+        posed = self._pose() if posed is None else posed
         ids = sorted(model.feature_points)
         P = np.empty((len(ids), 3))
         for k, i in enumerate(ids):
@@ -696,7 +700,7 @@ class Workspace:
             posed = self._pose()
             for name, mesh in self._meshes.items():
                 set_part_points(mesh, posed[name])  # a textured part is split at its seams
-            self._label_selection(self.plotter)  # it may be another point, or moved
+            self._label_selection(self.plotter, posed)  # it may be another point, or moved
             self.plotter.render()
             return False
         old = self.plotter
@@ -735,16 +739,17 @@ class Workspace:
             old.close()
         return True
 
-    def _label_selection(self, pl) -> None:
+    def _label_selection(self, pl, posed: dict[str, np.ndarray] | None = None) -> None:
         """Mark the selected feature point where the posed face has it.
 
         The same point as before is moved in place (the mark's datasets get the new
         position): making the mark's actors again took longer than posing the face, on
-        every slider step. Another point replaces the mark.
+        every slider step. Another point replaces the mark. ``posed``: the pose, when the
+        caller has it (posing is most of a playback frame's time outside the render).
         """
         fp = self.session.selected_fp
         if fp and fp == self._label_fp and fp in self.model.feature_points:
-            ids, P = self.feature_point_positions()
+            ids, P = self.feature_point_positions(posed)
             if _move_mark(pl, self._label_actors, P[ids.index(fp)]):
                 return
         before = set(pl.renderer.actors)
@@ -753,7 +758,7 @@ class Workspace:
         self._label_actors, self._label_fp = [], None
         if not fp or fp not in self.model.feature_points:
             return
-        ids, P = self.feature_point_positions()
+        ids, P = self.feature_point_positions(posed)
         add_feature_point_labels(pl, _PosedPoints(dict(zip(ids, P, strict=True))), [fp])
         self._label_actors = [a for a in pl.renderer.actors if a not in before]
         self._label_fp = fp

@@ -39,9 +39,10 @@ RENDER_AHEAD = True
 #: A frame is made for at most this many frames after the one due now.
 MAX_AHEAD_FRAMES = 2
 #: While playing, the page's frame number, slider, track cursor and FAP sliders follow
-#: the pictures at most this often (s); at Pause they show the frame on screen. Each state
-#: update costs headless Chromium (no GPU) about as much CPU as the picture itself.
-PAGE_UPDATE_S = 0.2
+#: the pictures at most this often (s); at Pause they show the frame on screen. In headless
+#: Chromium without a GPU each such update cost the page about 60 ms of CPU, twice a
+#: picture's (docs/web.md, "Speed").
+PAGE_UPDATE_S = 0.5
 
 #: The state key of the last playback's frames, set at Pause (no widget shows it: tests and
 #: scripts read it): ``{"fps", "first", "frames": [[tick, index, seconds since Play], ...]}``
