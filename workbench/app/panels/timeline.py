@@ -237,63 +237,66 @@ class TimelinePanel(Panel):
         last = 0  # the tick (frames since Play) of the last frame sent
         shown = skipped = 0
         scene.hold_stills = True  # a full-size picture only at Pause
-        while s[keys.PLAYING] and ws.timeline is tl and self._playback == playback:
-            now = time.monotonic()
-            tick = int((now - t0) / period)
-            ahead = self._ahead
-            if ahead is not None and (ahead.generation != scene.generation
-                                      or ahead.tick < tick - MAX_LATE_FRAMES):
-                ahead = self._ahead = None  # something else was drawn since, or too late
-            try:
-                if ahead is None and not ws.draws_in_place:  # a plugin's layer: the usual way
-                    target = (first + tick) % n
-                    if not scene.busy and (target != self._shown or not ws.use_timeline):
-                        ws.set_frame(target)
-                        with s:
-                            self.show_frame(interactive=True)
-                        self._shown = target
-                        skipped += max(0, tick - last - 1)
-                        shown, last = shown + 1, tick
-                        if len(self._log["frames"]) < PLAY_LOG_LENGTH:
-                            self._log["frames"].append([tick, target, round(now - t0, 4)])
-                elif ahead is None and (RENDER_AHEAD or not scene.busy):
-                    # due when it is made and the page has shown the picture on its way
-                    made_at = now + self._make_estimate()
-                    due = int((max(made_at, scene.expected_free()) - t0) / period)
-                    due = max(last + 1, min(due, tick + MAX_AHEAD_FRAMES))
-                    self._ahead = self._make(due, (first + due) % n)
-                    if self._ahead is not None:
-                        continue  # making it took time: look at the clock again
-                elif ahead is not None and not scene.busy and ahead.tick <= tick:
+        try:
+            while s[keys.PLAYING] and ws.timeline is tl and self._playback == playback:
+                now = time.monotonic()
+                tick = int((now - t0) / period)
+                ahead = self._ahead
+                if ahead is not None and (ahead.generation != scene.generation
+                                          or ahead.tick < tick - MAX_LATE_FRAMES):
+                    ahead = self._ahead = None  # something else was drawn since, or too late
+                try:
+                    if ahead is None and not ws.draws_in_place:  # a plugin's layer: the usual way
+                        target = (first + tick) % n
+                        if not scene.busy and (target != self._shown or not ws.use_timeline):
+                            ws.set_frame(target)
+                            with s:
+                                self.show_frame(interactive=True)
+                            self._shown = target
+                            skipped += max(0, tick - last - 1)
+                            shown, last = shown + 1, tick
+                            if len(self._log["frames"]) < PLAY_LOG_LENGTH:
+                                self._log["frames"].append([tick, target, round(now - t0, 4)])
+                    elif ahead is None and (RENDER_AHEAD or not scene.busy):
+                        # due when it is made and the page has shown the picture on its way
+                        made_at = now + self._make_estimate()
+                        due = int((max(made_at, scene.expected_free()) - t0) / period)
+                        due = max(last + 1, min(due, tick + MAX_AHEAD_FRAMES))
+                        self._ahead = self._make(due, (first + due) % n)
+                        if self._ahead is not None:
+                            continue  # making it took time: look at the clock again
+                    elif ahead is not None and not scene.busy and ahead.tick <= tick:
+                        self._ahead = None
+                        gap = max(0, ahead.tick - last - 1)  # frames skipped before it
+                        stats = {"shown": shown + 1, "skipped": skipped + gap,
+                                 "fps": round((shown + 1) / max(time.monotonic() - t0, period), 1),
+                                 "ms": scene.timing_summary()}
+                        if self._send(ahead, stats):
+                            shown, skipped, last = stats["shown"], stats["skipped"], ahead.tick
+                            continue
+                except RigNotReady:  # the playback waits for the rig
                     self._ahead = None
-                    stats = {"shown": shown + 1, "skipped": skipped + max(0, ahead.tick - last - 1),
-                             "fps": round((shown + 1) / max(time.monotonic() - t0, period), 1),
-                             "ms": scene.timing_summary()}
-                    if self._send(ahead, stats):
-                        shown, skipped, last = stats["shown"], stats["skipped"], ahead.tick
-                        continue
-            except RigNotReady:  # the playback waits for the rig
-                self._ahead = None
-                first, t0, last = ws.frame_index, time.monotonic(), 0
-                self._log, self._t0 = {"fps": tl.fps, "first": first, "frames": []}, t0
-            except WorkbenchError as exc:
-                self.fail(exc)
-                s[keys.PLAYING] = False
-                s.flush()
-                break
-            now = time.monotonic()
-            if self._ahead is None:  # the next tick
-                wake = t0 + (int((now - t0) / period) + 1) * period
-            elif scene.busy:  # until the page shows the last picture, or the held one is late
-                wake = t0 + (self._ahead.tick + MAX_LATE_FRAMES + 1) * period
-            else:  # until the held frame is due
-                wake = t0 + self._ahead.tick * period
-            if scene.busy:
-                await scene.until_free(wake - now)
-            else:
-                await asyncio.sleep(max(0.001, wake - now))
-        if self._playback == playback:  # not ended by Pause or a new file (they stop it)
-            self._stop(tl)
+                    first, t0, last = ws.frame_index, time.monotonic(), 0
+                    self._log, self._t0 = {"fps": tl.fps, "first": first, "frames": []}, t0
+                except WorkbenchError as exc:
+                    self.fail(exc)
+                    s[keys.PLAYING] = False
+                    s.flush()
+                    break
+                now = time.monotonic()
+                if self._ahead is None:  # the next tick
+                    wake = t0 + (int((now - t0) / period) + 1) * period
+                elif scene.busy:  # until the page shows the last picture, or the held one is late
+                    wake = t0 + (self._ahead.tick + MAX_LATE_FRAMES + 1) * period
+                else:  # until the held frame is due
+                    wake = t0 + self._ahead.tick * period
+                if scene.busy:
+                    await scene.until_free(wake - now)
+                else:
+                    await asyncio.sleep(max(0.001, wake - now))
+        finally:  # not ended by Pause or a new file (they stop it): an error, the sliders
+            if self._playback == playback:
+                self._stop(tl)
 
     def _make_estimate(self) -> float:
         """How long making a frame's picture takes (s): the median of the last frames'."""
