@@ -135,6 +135,7 @@ class TimelinePanel(Panel):
         self._stats: dict | None = None  # the playback's counts, as of the last frame sent
         self._log: dict = {}  # PLAY_LOG of the running playback
         self._t0 = 0.0  # when it started (time.monotonic())
+        self._made = 0  # frames it made (some dropped: made too late, or out of date)
 
     def bind(self) -> None:
         s = self.state
@@ -233,7 +234,7 @@ class TimelinePanel(Panel):
         first, t0 = ws.frame_index, time.monotonic()
         self._shown, self._ahead, self._stats = ws.frame_index, None, None
         self._log = {"fps": tl.fps, "first": first, "frames": []}
-        self._t0 = t0
+        self._t0, self._made = t0, 0
         last = 0  # the tick (frames since Play) of the last frame sent
         shown = skipped = 0
         scene.hold_stills = True  # a full-size picture only at Pause
@@ -268,7 +269,7 @@ class TimelinePanel(Panel):
                     elif ahead is not None and not scene.busy and ahead.tick <= tick:
                         self._ahead = None
                         gap = max(0, ahead.tick - last - 1)  # frames skipped before it
-                        stats = {"shown": shown + 1, "skipped": skipped + gap,
+                        stats = {"shown": shown + 1, "skipped": skipped + gap, "made": self._made,
                                  "fps": round((shown + 1) / max(time.monotonic() - t0, period), 1),
                                  "ms": scene.timing_summary()}
                         if self._send(ahead, stats):
@@ -309,6 +310,7 @@ class TimelinePanel(Panel):
         page listens)."""
         ws, scene = self.ws, self.app.scene
         t0 = time.perf_counter()
+        self._made += 1
         ws.set_frame(index)
         ws.draw()  # in place: the mesh points moved
         pose = 1000 * (time.perf_counter() - t0)
