@@ -29,7 +29,8 @@ class CompareMethods:
     The table gives, per method, the largest displacement, the skin share that moves, and the
     largest and RMS difference. Both methods move the feature point by the same FAP: the
     difference is how the methods spread it over the skin, which is what the model-dependence
-    study (``docs/study.md``) compares across models.
+    study (``docs/study.md``) compares across models. Both are posed without the fold guard
+    (:mod:`workbench.animation.foldguard`): what is compared is the methods themselves.
     """
 
     name = "compare-methods"
@@ -64,7 +65,9 @@ class CompareMethods:
         x, f, what = fap_request(session, fap, value, use_session_frame)
         units = f.units if f is not None and not f.is_rotation else FALLBACK_FAPU
         base = rigs[0].kinematics.fapu.unit(units) * FAPU_DIVISOR
-        posed = [r.pose(x) for r in rigs]
+        # the methods' own displacement: the fold guard would repair both alike (the study too
+        # measures the raw methods)
+        posed = [r.pose(x, untangle=False) for r in rigs]
         V = model.skin.vertices
         d = [p[model.skin.name] - V for p in posed]
         mags = [np.linalg.norm(di, axis=1) / base for di in d]
