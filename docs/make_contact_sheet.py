@@ -165,7 +165,7 @@ def border_figures(model) -> list[Path]:
     try:
         for c, (title, rig) in enumerate(rigs.items()):
             pl.subplot(0, c)
-            render.add_model(pl, model, vertices=rig.pose(values, head=False))
+            render.add_model(pl, model, vertices=rig.pose(values, head=False, untangle=False))
             pl.add_text(f"{title}\nCrystal TTVS emotions, frame {k}", position="upper_left",
                         font_size=9, color="black")
         pl.subplot(0, 2)
@@ -194,7 +194,7 @@ def border_figures(model) -> list[Path]:
     strip = strip[np.argsort(V[strip, 1])]
     fig, (ax, aw) = plt.subplots(1, 2, figsize=(12, 3.8))
     for (title, rig), style in zip(rigs.items(), ("-", "--"), strict=True):
-        dy = rig.pose(values, head=False)[skin.name][strip, 1] - V[strip, 1]
+        dy = rig.pose(values, head=False, untangle=False)[skin.name][strip, 1] - V[strip, 1]
         ax.plot(V[strip, 1] - p[1], dy, style, label=title)
         aw.plot(V[strip, 1] - p[1], rig.weights("5.3")[strip], style, label=title)
     ax.set_xlabel("height above 5.3 (mm), x = x(5.3)")
