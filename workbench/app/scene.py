@@ -84,6 +84,25 @@ def click_pixel(event: dict[str, Any], window_size: tuple[int, int]) -> tuple[fl
             float(pos.get("y", 0)) * h / max(1, size[1]))
 
 
+def encode_jpeg(image, quality: int = JPEG_QUALITY) -> bytes:
+    """JPEG bytes of a ``vtkImageData`` read back from a render window (rows from the
+    bottom, RGB or RGBA), at ``quality`` (0-100).
+
+    Pillow's encoder: 1.0 ms for a half-size picture of generic-b against vtkJPEGWriter's
+    2.4 ms (2.6 against 6.4 ms at 620x540).
+    """
+    import io
+
+    from PIL import Image
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+
+    w, h, _ = image.GetDimensions()
+    pixels = vtk_to_numpy(image.GetPointData().GetScalars()).reshape(h, w, -1)
+    buf = io.BytesIO()
+    Image.fromarray(pixels[::-1, :, :3]).save(buf, "JPEG", quality=quality)  # top row first
+    return buf.getvalue()
+
+
 #: The camera toolbar: (view, icon, tooltip); ``front`` is also the reset.
 CAMERA_BUTTONS = (
     ("front", "mdi-restore", "reset the camera (front view)"),
@@ -147,6 +166,7 @@ class SceneView:
         #: no full-size picture after interactive ones while set (playback sends it at Pause)
         self.hold_stills = False
         self._stale = False  # the view changed while a picture was on its way
+        self._retry = None  # the timer of _retry_now
         self._stale_interactive = False  # ... only by interactive changes
         self._still = None  # the timer of the still picture after interactive ones
         self._patched = None  # the image delivery whose pushes go through send_picture
@@ -233,7 +253,6 @@ class SceneView:
         tag
             What it shows, for :attr:`shown_tag`.
         """
-        from vtkmodules.vtkIOImage import vtkJPEGWriter
         from vtkmodules.vtkRenderingCore import vtkWindowToImageFilter
 
         if self._delivery() is None:
@@ -256,12 +275,7 @@ class SceneView:
             if scale < 1.0:
                 rw.SetSize(*full)  # picking and the page's size sync see the view's size
         t2 = time.perf_counter()
-        writer = vtkJPEGWriter()
-        writer.SetInputConnection(grab.GetOutputPort())
-        writer.WriteToMemoryOn()
-        writer.SetQuality(JPEG_QUALITY)
-        writer.Write()
-        data = memoryview(writer.GetResult()).tobytes()
+        data = encode_jpeg(grab.GetOutput())
         t3 = time.perf_counter()
         return Picture(data, small, tag, {"render": 1000 * (t1 - t0), "grab": 1000 * (t2 - t1),
                                           "jpeg": 1000 * (t3 - t2)})
@@ -298,6 +312,9 @@ class SceneView:
         self.generation += 1
         if new:  # the page switches to the new render window through trame-vtk
             self._cancel_still()
+            self._in_flight.clear()  # pictures of the old window: the page drops them
+            self._free.set()
+            self._stale = False
             self.widget.replace_view(self.app.ws.plotter.render_window)
             self._watch_presses()
             return
@@ -305,8 +322,29 @@ class SceneView:
             self._stale_interactive = interactive and (self._stale_interactive
                                                        or not self._stale)
             self._stale = True
+            self._retry_later()
             return
         self._send(interactive)
+
+    def _retry_later(self) -> None:
+        """Send the out-of-date picture once the pictures on their way are taken as lost, if
+        the page never acknowledges them (no acknowledgement would send it)."""
+        if self._retry is not None or not self._in_flight:
+            return
+        try:
+            loop = asyncio.get_running_loop()
+        except RuntimeError:
+            return
+        wait = self._in_flight[0].sent_at + ACK_TIMEOUT_S - time.monotonic()
+        self._retry = loop.call_later(max(0.0, wait) + 0.01, self._retry_now)
+
+    def _retry_now(self) -> None:
+        self._retry = None
+        if self.busy:
+            self._retry_later()
+        elif self._stale:
+            self._stale = False
+            self._send(self._stale_interactive)
 
     def _send(self, interactive: bool) -> None:
         self._cancel_still()
