@@ -47,8 +47,10 @@ JPEG_QUALITY = 90
 INTERACTIVE_SCALE = 0.5
 #: The full-size ("still") picture follows when no interactive one came for this long (s).
 STILL_DELAY_S = 0.25
-#: A picture not acknowledged by the page after this long (s) is taken as lost.
-ACK_TIMEOUT_S = 2.0
+#: A picture not acknowledged by the page after this long (s) is taken as lost (the page
+#: acknowledged pictures in 50-350 ms on the shared machine; a picture sent before the page
+#: listened never is, and the next one waits this long).
+ACK_TIMEOUT_S = 1.0
 
 #: A picture still on its way when the page shows another this long (s) after it was sent
 #: is taken as never shown (sent before the page listened, or replaced while decoded).
