@@ -21,10 +21,10 @@ import numpy as np
 from vtkmodules.util.numpy_support import numpy_to_vtk, vtk_to_numpy
 from vtkmodules.vtkCommonDataModel import vtkPolyData
 
-__all__ = ["vertex_normals", "set_point_normals"]
+__all__ = ["mesh_normals", "set_point_normals", "vertex_normals"]
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _vertex_normals(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     """Each vertex's normalised sum of its triangles' unit normals (VTK's triangle
     normal: the cross product of the edges from the second corner, normalised; a
@@ -79,9 +79,11 @@ def vertex_normals(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     return _vertex_normals(p, t)
 
 
-def set_point_normals(mesh: vtkPolyData) -> None:
-    """Give an all-triangle ``mesh`` its :func:`vertex_normals` as its active point normals
-    ("Normals", float32), from its current points; call it again after moving them.
+def mesh_normals(mesh: vtkPolyData, points: np.ndarray | None = None) -> np.ndarray:
+    """:func:`vertex_normals` of an all-triangle ``mesh`` at ``points`` (default its own).
+
+    Only reads ``mesh``, so the normals of the next frame can be computed in another
+    thread while the current one is drawn.
 
     Raises
     ------
@@ -93,9 +95,23 @@ def set_point_normals(mesh: vtkPolyData) -> None:
     connectivity = vtk_to_numpy(polys.GetConnectivityArray())
     if mesh.GetNumberOfCells() != n_cells or len(connectivity) != 3 * n_cells:
         raise ValueError("smooth-shading normals are computed for triangle meshes only")
-    if mesh.GetNumberOfPoints() == 0:
-        return
-    points = vtk_to_numpy(mesh.GetPoints().GetData())
-    normals = numpy_to_vtk(vertex_normals(points, connectivity.reshape(-1, 3)), deep=1)
-    normals.SetName("Normals")
-    mesh.GetPointData().SetNormals(normals)
+    if points is None:
+        points = vtk_to_numpy(mesh.GetPoints().GetData()) if mesh.GetNumberOfPoints() else (
+            np.zeros((0, 3)))
+    return vertex_normals(points, connectivity.reshape(-1, 3))
+
+
+def set_point_normals(mesh: vtkPolyData, normals: np.ndarray | None = None) -> None:
+    """Give ``mesh`` its active point normals ("Normals", float32): ``normals`` ((n, 3)),
+    or :func:`mesh_normals` of its current points; call it again after moving them.
+
+    Raises
+    ------
+    ValueError
+        When ``mesh`` has cells other than triangles (the workbench makes none).
+    """
+    if normals is None:
+        normals = mesh_normals(mesh)
+    array = numpy_to_vtk(np.ascontiguousarray(normals, dtype=np.float32), deep=1)
+    array.SetName("Normals")
+    mesh.GetPointData().SetNormals(array)

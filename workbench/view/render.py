@@ -28,8 +28,8 @@ from workbench.atomic import atomic_path, temporary_folder
 from workbench.errors import WorkbenchError
 from workbench.model import FaceModel, Part
 from workbench.view.meshes import part_to_polydata
-from workbench.view.normals import set_point_normals
-from workbench.view.textures import part_texture, set_part_points, textured_polydata
+from workbench.view.normals import mesh_normals, set_point_normals
+from workbench.view.textures import part_points, part_texture, textured_polydata
 
 # VTK otherwise tries an X display first and logs "bad X server connection". Set here
 # only: every plotter comes from make_plotter, and VTK reads the variable when it makes
@@ -657,11 +657,12 @@ def animate(
         raise WorkbenchError(f"{output}: exists and is not a folder (PNG frames go in a folder)")
     if antialias not in FRAME_ANTIALIASING:
         raise WorkbenchError(f"antialias {antialias!r}: one of {', '.join(FRAME_ANTIALIASING)}")
-    pl, draw = frame_scene(rig.model, tuple(size), view, antialias)
+    pl, prepare, draw = frame_scene(rig.model, tuple(size), view, antialias)
     try:
-        # posing the next frames (and reading them from the file) runs in a thread while
-        # VTK renders, which releases the GIL: a pose then costs no frame time
-        images = (draw(posed) for posed in _ahead(rig.pose(frame) for frame in frames))
+        # reading, posing and the normals of the next frames run in a thread while VTK
+        # renders, which releases the GIL (so does the normals kernel): they cost no frame
+        # time
+        images = (draw(p) for p in _ahead(prepare(rig.pose(frame)) for frame in frames))
         with Progress(disable=not progress, transient=True) as bar:
             task = bar.add_task(f"rendering {output.name}", total=n_frames)
             if to_video:
@@ -692,11 +693,13 @@ def animate(
 
 
 def frame_scene(model: FaceModel, size: tuple[int, int], view: str, antialias: str):
-    """A plotter set up for animation frames of ``model`` and the function that draws one.
+    """A plotter set up for animation frames of ``model`` and the two steps that draw one.
 
-    Returns ``(plotter, draw)``; ``draw(posed)`` puts the vertex positions (by part
-    name, model units) in place, renders and returns the (h, w, 3) uint8 image. The
-    camera is fixed on the neutral face.
+    Returns ``(plotter, prepare, draw)``. ``prepare(posed)`` turns vertex positions (by
+    part name, model units) into each mesh's points and smooth-shading normals; it only
+    reads the meshes, so it can run in another thread while the previous frame is drawn.
+    ``draw(prepared)`` puts them in place, renders and returns the (h, w, 3) uint8 image.
+    The camera is fixed on the neutral face.
     """
     pl = make_plotter(size)
     set_frame_antialiasing(pl, antialias)
@@ -704,13 +707,22 @@ def frame_scene(model: FaceModel, size: tuple[int, int], view: str, antialias: s
     set_view(pl, model, view)
     pl.render()
 
-    def draw(posed: dict[str, np.ndarray]) -> np.ndarray:
+    def prepare(posed: dict[str, np.ndarray]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        out = {}
         for name, mesh in meshes.items():
-            set_part_points(mesh, posed[name])
+            points = np.ascontiguousarray(part_points(mesh, posed[name]), dtype=np.float64)
+            out[name] = (points, mesh_normals(mesh, points))
+        return out
+
+    def draw(prepared: dict[str, tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+        for name, mesh in meshes.items():
+            points, normals = prepared[name]
+            mesh.points = points
+            set_point_normals(mesh, normals)
         pl.render()
         return snapshot(pl)
 
-    return pl, draw
+    return pl, prepare, draw
 
 
 def _ahead(items: Iterable, depth: int = 2) -> Iterator:

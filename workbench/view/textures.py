@@ -27,7 +27,7 @@ import pyvista as pv
 from workbench.model import Part
 from workbench.view.normals import set_point_normals
 
-__all__ = ["VERTEX_INDEX", "texture_image", "textured_polydata", "set_part_points",
+__all__ = ["VERTEX_INDEX", "texture_image", "textured_polydata", "part_points", "set_part_points",
            "part_texture"]
 
 #: ``field_data`` key of a split mesh: the part vertex of each point.
@@ -102,12 +102,22 @@ def textured_polydata(part: Part, vertices: np.ndarray | None = None) -> pv.Poly
     return mesh
 
 
-def set_part_points(mesh: pv.PolyData, vertices: np.ndarray) -> None:
-    """Move a part's mesh to new vertex positions, split (textured) or not; a mesh drawn
-    smooth (with point normals) gets its normals recomputed for them."""
+def part_points(mesh: pv.PolyData, vertices: np.ndarray) -> np.ndarray:
+    """The positions of ``mesh``'s points for a part's vertex positions (a textured part's
+    mesh is split at its seams: several points per vertex)."""
     if VERTEX_INDEX in mesh.field_data:
-        mesh.points = np.asarray(vertices)[np.asarray(mesh.field_data[VERTEX_INDEX])]
-    else:
-        mesh.points = vertices
-    if mesh.GetPointData().GetNormals() is not None:
-        set_point_normals(mesh)
+        return np.asarray(vertices)[np.asarray(mesh.field_data[VERTEX_INDEX])]
+    return np.asarray(vertices)
+
+
+def set_part_points(mesh: pv.PolyData, vertices: np.ndarray,
+                    normals: np.ndarray | None = None) -> None:
+    """Move a part's mesh to new vertex positions, split (textured) or not; a mesh drawn
+    smooth (with point normals) gets its normals recomputed for them.
+
+    ``normals``: the mesh's normals at its new points when already computed
+    (:func:`workbench.view.normals.mesh_normals` of :func:`part_points`).
+    """
+    mesh.points = part_points(mesh, vertices)
+    if normals is not None or mesh.GetPointData().GetNormals() is not None:
+        set_point_normals(mesh, normals)
