@@ -59,7 +59,7 @@ def test_inconsistent_winding_is_made_consistent_once():
     assert all((b, a) in edges for a, b in edges)
 
 
-def test_posed_render_unchanged_by_native_normals(tmp_path):
+def test_posed_render_unchanged_by_kept_normals(tmp_path):
     # A pose drawn through the filter equals the pose drawn on a fresh mesh (no stale normals).
     from workbench.animation.fap import frame_from_values
     from workbench.animation.rig import build_rig

@@ -1,5 +1,7 @@
 """scene.encode_jpeg: the picture sent to the page, checked against VTK's own JPEG writer
-(the encoder it replaced) on a synthetic image, rows in the right order."""
+(the encoder it replaced) on a synthetic image, rows in the right order. The picture is
+given as ``render.window_pixels`` reads it (top row first); VTK's writer gets the same
+picture as image data (rows bottom first)."""
 
 from __future__ import annotations
 
@@ -41,7 +43,7 @@ def test_encode_jpeg_matches_vtks_writer_top_row_first(channels):
     if channels == 4:
         rgb = np.concatenate([rgb, np.full((h, w, 1), 255, np.uint8)], axis=-1)
     image = _image(rgb)
-    ours = _decode(encode_jpeg(image, quality=90))
+    ours = _decode(encode_jpeg(rgb, quality=90))
 
     writer = vtkJPEGWriter()
     writer.SetInputData(image)

@@ -39,6 +39,8 @@ from collections import deque
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 #: JPEG quality of the pictures sent (0-100).
 JPEG_QUALITY = 90
 #: Pictures of slider moves and playback frames are rendered at this fraction of the view's
@@ -86,9 +88,9 @@ def click_pixel(event: dict[str, Any], window_size: tuple[int, int]) -> tuple[fl
             float(pos.get("y", 0)) * h / max(1, size[1]))
 
 
-def encode_jpeg(image, quality: int = JPEG_QUALITY) -> bytes:
-    """JPEG bytes of a ``vtkImageData`` read back from a render window (rows from the
-    bottom, RGB or RGBA), at ``quality`` (0-100).
+def encode_jpeg(image: np.ndarray, quality: int = JPEG_QUALITY) -> bytes:
+    """JPEG bytes of an (h, w, 3 or 4) uint8 picture, top row first (the colour channels
+    only), at ``quality`` (0-100).
 
     Pillow's encoder: 1.0 ms for a half-size picture of generic-b against vtkJPEGWriter's
     2.4 ms (2.6 against 6.4 ms at 620x540).
@@ -96,12 +98,9 @@ def encode_jpeg(image, quality: int = JPEG_QUALITY) -> bytes:
     import io
 
     from PIL import Image
-    from vtkmodules.util.numpy_support import vtk_to_numpy
 
-    w, h, _ = image.GetDimensions()
-    pixels = vtk_to_numpy(image.GetPointData().GetScalars()).reshape(h, w, -1)
     buf = io.BytesIO()
-    Image.fromarray(pixels[::-1, :, :3]).save(buf, "JPEG", quality=quality)  # top row first
+    Image.fromarray(np.ascontiguousarray(image[:, :, :3])).save(buf, "JPEG", quality=quality)
     return buf.getvalue()
 
 
@@ -255,7 +254,7 @@ class SceneView:
         tag
             What it shows, for :attr:`shown_tag`.
         """
-        from vtkmodules.vtkRenderingCore import vtkWindowToImageFilter
+        from workbench.view.render import window_pixels
 
         if self._delivery() is None:
             return None
@@ -268,16 +267,12 @@ class SceneView:
         try:
             rw.Render()
             t1 = time.perf_counter()
-            grab = vtkWindowToImageFilter()
-            grab.SetInput(rw)
-            grab.ReadFrontBufferOff()
-            grab.ShouldRerenderOff()  # just rendered
-            grab.Update()
+            pixels = window_pixels(rw)
         finally:
             if scale < 1.0:
                 rw.SetSize(*full)  # picking and the page's size sync see the view's size
         t2 = time.perf_counter()
-        data = encode_jpeg(grab.GetOutput())
+        data = encode_jpeg(pixels)
         t3 = time.perf_counter()
         return Picture(data, small, tag, {"render": 1000 * (t1 - t0), "grab": 1000 * (t2 - t1),
                                           "jpeg": 1000 * (t3 - t2)})

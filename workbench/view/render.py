@@ -349,21 +349,28 @@ def screenshot(pl: pv.Plotter, path: str | Path) -> Path:
 def snapshot(pl: pv.Plotter) -> np.ndarray:
     """The plotter's current image as an (h, w, 3) uint8 array, top row first.
 
-    Read straight from the render window (the pixels :meth:`pyvista.Plotter.screenshot`
-    returns, without its image filter and copies: a quarter of the time, which counts
-    at video rate). A plotter that has rendered shows its last render; one that never
-    has renders first, through PyVista (whose first render sets the camera up).
+    Read straight from the render window (:func:`window_pixels`). A plotter that has
+    rendered shows its last render; one that never has renders first, through PyVista
+    (whose first render sets the camera up).
+    """
+    if getattr(pl, "_first_time", True):
+        return np.asarray(pl.screenshot(return_img=True))[..., :3].copy()
+    return window_pixels(pl.ren_win)
+
+
+def window_pixels(render_window) -> np.ndarray:
+    """The last render of a VTK render window as an (h, w, 3) uint8 array, top row first.
+
+    The pixels :meth:`pyvista.Plotter.screenshot` returns, without its image filter and
+    copies: a quarter of the time, which counts at video rate.
     """
     from vtkmodules.util.numpy_support import vtk_to_numpy
     from vtkmodules.vtkCommonCore import vtkUnsignedCharArray
 
-    if getattr(pl, "_first_time", True):
-        return np.asarray(pl.screenshot(return_img=True))[..., :3].copy()
-    rw = pl.ren_win
-    w, h = rw.GetSize()[:2]
+    w, h = render_window.GetSize()[:2]
     pixels = vtkUnsignedCharArray()
     # the front buffer: where a finished render is put (the back one may hold an older frame)
-    rw.GetPixelData(0, 0, w - 1, h - 1, 1, pixels, 0)  # RGB, bottom row first
+    render_window.GetPixelData(0, 0, w - 1, h - 1, 1, pixels, 0)  # RGB, bottom row first
     return vtk_to_numpy(pixels).reshape(h, w, 3)[::-1].copy()
 
 
