@@ -104,7 +104,7 @@ def record_errors(page, into: list[str] | None = None) -> list[str]:
 def wait_for_picture(page) -> np.ndarray:
     """Wait until the view shows a rendered face (not the white loading canvas), at the
     view's size, settled; returns it."""
-    page.wait_for_selector("#view img", state="attached")
+    page.wait_for_function("window.facewbView && window.facewbView.drawn > 0")
 
     seen = []
 
@@ -144,13 +144,13 @@ def wait_for_change(page, before: np.ndarray, min_fraction: float = 0.002) -> np
 
 
 def picture_and_view_size(page) -> tuple[tuple[int, int], tuple[int, int]]:
-    """The pixel size of the picture the view shows and the view element's size in device
-    pixels: they differ when the picture is stretched into the view."""
+    """The pixel size of the picture the view shows (the last one its canvas drew) and the
+    view element's size in device pixels: they differ when the picture is stretched into
+    the view."""
     sizes = page.evaluate("""() => {
-      const img = document.querySelector('#view img');
       const box = document.querySelector('#view').getBoundingClientRect();
       const dpr = window.devicePixelRatio || 1;
-      return [[img.naturalWidth, img.naturalHeight],
+      return [window.facewbView.size,
               [Math.round(box.width * dpr), Math.round(box.height * dpr)]];
     }""")
     return tuple(sizes[0]), tuple(sizes[1])

@@ -2,10 +2,11 @@
 toolbar and panels, shortcuts, and the bugs it lists (headless Chromium through Playwright).
 
 The server runs on generic-b opened with Xface's ``joy.fap`` (``facewb serve MODEL --fap
-FILE``). Pictures are counted in the page: a MutationObserver notes the time of every new
-picture of the view (``#view img``'s ``src``). The timing test *prints* slider -> picture
-latency and playback frames/s measured that way (no timed assertion: the machine is shared).
-Waits are on the page (browsing.py); skipped without Chromium or the Xface file.
+FILE``). Pictures are counted in the page: a listener of the view's canvas
+(``window.facewbView``) notes the time of every picture it draws. The timing test *prints*
+slider -> picture latency and playback frames/s measured that way (no timed assertion:
+the machine is shared). Waits are on the page (browsing.py); skipped without Chromium or
+the Xface file.
 """
 
 from __future__ import annotations
@@ -32,18 +33,17 @@ from sharedpaths import shared_path
 from workbench.app.scene import STILL_DELAY_S
 from workbench.app.server import MIN_VIEW_SHARE
 
-#: Records the time of every new picture of the view (performance.now(), ms) and, once
-#: loaded, its width against the view's (``window.__small``: times of the pictures sent
-#: smaller than the view, the interactive ones).
+#: Records the time of every new picture the view's canvas draws (performance.now(), ms)
+#: and, by its width against the view's, the ones sent smaller than the view, the
+#: interactive ones (``window.__small``).
 WATCH_PICTURES_JS = """() => {
   window.__pictures = [];
   window.__small = [];
-  const img = document.querySelector('#view img');
-  new MutationObserver(() => window.__pictures.push(performance.now()))
-    .observe(img, {attributes: true, attributeFilter: ['src']});
-  img.addEventListener('load', () => {
-    if (img.naturalWidth < img.getBoundingClientRect().width - 1)
-      window.__small.push(window.__pictures[window.__pictures.length - 1]);
+  const width = () => document.querySelector('#view-canvas').getBoundingClientRect().width;
+  window.facewbView.listeners.push((view) => {
+    const t = performance.now();
+    window.__pictures.push(t);
+    if (view.size[0] < width() - 1) window.__small.push(t);
   });
 }"""
 

@@ -6,20 +6,21 @@ picture when the app asks (:meth:`push`), turns a browser click into render
 window pixels for the app, and tells a click from the end of a camera drag.
 
 A picture the app asks for is rendered, read back and JPEG-encoded at once,
-on the event loop, and published on the remote view's image topic
-(:meth:`SceneView.send_picture`). trame-vtk's own path encodes in a thread
-and, finding the JPEG not ready, re-checks 0.5 s later: that wait was most of
-the 0.6-0.8 s a slider move took to show (issue 18). Camera drags and resizes
-still go through trame-vtk's path.
+on the event loop, and published on the workbench's own picture topic
+(:meth:`SceneView.send_picture`, :data:`PICTURE_TOPIC`); the page draws it
+into a canvas laid over trame-vtk's view (:data:`CANVAS_VIEW_JS`), which
+still takes the mouse. trame-vtk's own path encodes in a thread and, finding
+the JPEG not ready, re-checks 0.5 s later: that wait was most of the 0.6-0.8 s
+a slider move took to show (issue 18). Its pushes for the view (camera drags,
+resizes, mouse events) are routed through :meth:`SceneView.send_picture` too.
 
-Flow control: the page tells the server when it shows a picture (a script
-watching the view's ``<img>``, the ``picture_shown`` trigger). While a picture
-is on its way, a new request only marks the view out of date, and the latest
-state is drawn when the page has taken the previous picture; so a page that
-cannot keep up gets fewer pictures, never a queue of old ones (playback asks
-:attr:`SceneView.busy` before showing the next frame). The page counts the
-pictures it shows (a picture replaced before the observer ran still counts),
-so the server knows which one it shows (:attr:`SceneView.shown_tag`).
+Flow control: the page tells the server which picture it has drawn (the
+``picture_shown`` trigger, with the picture's number). While a picture is on
+its way, a new request only marks the view out of date, and the latest state
+is drawn when the page has taken the previous picture; so a page that cannot
+keep up gets fewer pictures, never a queue of old ones (playback asks
+:attr:`SceneView.busy` before showing the next frame). The server knows which
+picture the page shows (:attr:`SceneView.shown_tag`).
 
 A picture can also be made without sending it (:meth:`SceneView.make_picture`)
 and published later (:meth:`SceneView.publish`): playback renders the next frame
@@ -54,20 +55,74 @@ STILL_DELAY_S = 0.25
 #: listened never is, and the next one waits this long).
 ACK_TIMEOUT_S = 1.0
 
-#: A picture still on its way when the page shows another this long (s) after it was sent
-#: is taken as never shown (sent before the page listened, or replaced while decoded).
-LOST_AFTER_S = 0.5
 #: Pictures whose parts :attr:`SceneView.timing` keeps.
 TIMING_WINDOW = 50
 
-#: The page tells the server each time the view shows new pictures, and how many: one
-#: observer call can see two (a picture replaced by the next before it ran).
-PICTURE_ACK_JS = """
-new MutationObserver((changes) => {
-  const n = changes.filter((c) => c.target.closest && c.target.closest('#view')).length;
-  if (n) window.trame.trigger('picture_shown', [n]);
-}).observe(document.body, {attributes: true, attributeFilter: ['src'], subtree: true});
-"""
+#: The wslink topic the pictures go out on (:meth:`SceneView.publish`), to the page's
+#: canvas rather than trame-vtk's own image topic (see :data:`CANVAS_VIEW_JS`).
+PICTURE_TOPIC = "facewb.view.picture"
+
+#: The page's side of the view: each picture published on :data:`PICTURE_TOPIC` is decoded
+#: off the main thread (``createImageBitmap``) and drawn, stretched to the view's size, into
+#: a canvas laid over trame-vtk's view (which still takes the mouse: the canvas lets pointer
+#: events through). Headless Chromium without a GPU spent 25 ms of CPU on each new picture
+#: set as an ``<img>``'s source and stretched (the image is rastered again, tile by tile),
+#: 9 ms drawn into a canvas (docs/web.md, "Speed"). Pictures are drawn in the order sent;
+#: each is acknowledged with its number once drawn (the ``picture_shown`` trigger). For
+#: scripts and tests, ``window.facewbView`` has the count of pictures drawn (``drawn``), the
+#: last one's size in pixels (``size``) and ``listeners``, functions called with it after
+#: each picture is drawn.
+CANVAS_VIEW_JS = """
+(() => {
+  const canvas = () => document.getElementById('view-canvas');
+  let chain = Promise.resolve(), last = null;
+  const fit = (c) => {  // the canvas's pixels follow its size on the page
+    const r = c.getBoundingClientRect();
+    const w = Math.max(1, Math.round(r.width * devicePixelRatio));
+    const h = Math.max(1, Math.round(r.height * devicePixelRatio));
+    if (c.width === w && c.height === h) return false;
+    c.width = w; c.height = h;
+    return true;
+  };
+  const paint = (c, bitmap) => c.getContext('2d').drawImage(bitmap, 0, 0, c.width, c.height);
+  async function show(msg) {
+    const data = msg.image instanceof Blob ? msg.image
+      : new Blob([msg.image], {type: 'image/jpeg'});
+    const bitmap = await createImageBitmap(data);
+    const c = canvas();
+    if (!c) { bitmap.close(); return; }
+    fit(c);
+    paint(c, bitmap);
+    if (last) last.close();
+    last = bitmap;
+    const view = window.facewbView;
+    view.drawn += 1;
+    view.size = msg.size;
+    // straight to the server: trame's trigger() counts the call as "busy", and the busy
+    // flag's changes cost the page a state update and a redraw each
+    session.call('trame.trigger', ['picture_shown', [msg.number], {}]);
+    for (const f of view.listeners) f(view);
+  }
+  const session = window.trame.client.getConnection().getSession();
+  window.facewbView = {drawn: 0, size: [0, 0], listeners: []};
+  session.subscribe('PICTURE_TOPIC', (args) => {
+    const msg = Array.isArray(args) ? args[0] : args;
+    chain = chain.then(() => show(msg)).catch((e) => console.warn('view picture:', e));
+  });
+  const watch = () => {  // the canvas is on the page once Vue has drawn it
+    const c = canvas();
+    if (!c) { setTimeout(watch, 50); return; }
+    fit(c);
+    new ResizeObserver(() => {
+      if (!fit(c)) return;
+      if (last) paint(c, last);  // stretched until the picture of the new size comes
+      session.call('trame.trigger', ['view_resized', [c.width, c.height], {}]);
+    }).observe(c);
+    session.call('trame.trigger', ['view_listening', [c.width, c.height], {}]);
+  };
+  watch();
+})();
+""".replace("PICTURE_TOPIC", PICTURE_TOPIC)
 
 log = logging.getLogger(__name__)
 
@@ -136,6 +191,7 @@ class Picture:
     tag: Any = None
     timing: dict[str, float] = field(default_factory=dict)
     sent_at: float | None = None  # time.monotonic() at publication
+    number: int = 0  # its place among the pictures sent (1, 2, ...), given at publication
 
 
 class SceneView:
@@ -171,6 +227,8 @@ class SceneView:
         self._stale_interactive = False  # ... only by interactive changes
         self._still = None  # the timer of the still picture after interactive ones
         self._patched = None  # the image delivery whose pushes go through send_picture
+        #: the page's canvas listens (:data:`CANVAS_VIEW_JS`): pictures sent before are lost
+        self.listening = False
 
     def ui(self) -> None:
         """Add the camera toolbar and the view widget (inside the page's main area)."""
@@ -180,7 +238,8 @@ class SceneView:
 
         self.app.server.trigger("camera")(self.set_camera)
         self.app.server.trigger("picture_shown")(self.picture_shown)
-        client.Script(PICTURE_ACK_JS)
+        self.app.server.trigger("view_listening")(self.view_listening)
+        self.app.server.trigger("view_resized")(self.view_resized)
         with html.Div(id="camera-toolbar", classes="wb-overlay d-flex bg-surface rounded",
                       style="position: absolute; top: 8px; right: 8px; z-index: 7; "
                             "opacity: 0.9;"):
@@ -198,8 +257,46 @@ class SceneView:
             id="view",
             style="width: 100%; height: 100%;",
         )
+        html.Canvas(id="view-canvas", style="position: absolute; left: 0; top: 0; "
+                    "width: 100%; height: 100%; pointer-events: none; z-index: 1;")
+        client.Script(CANVAS_VIEW_JS)
         self.app.ctrl.view_update = self.widget.update
         self._watch_presses()
+
+    def view_listening(self, width: int = 0, height: int = 0) -> None:
+        """The page's canvas (``width`` x ``height`` pixels) listens for pictures: send it
+        the current one (full size)."""
+        self.listening = True
+        self._in_flight.clear()  # sent before it listened: never shown
+        self._free.set()
+        self._stale = False
+        self._set_size(width, height)
+        self.push(False)
+
+    def view_resized(self, width: int, height: int) -> None:
+        """The page's view is now ``width`` x ``height`` pixels: draw the picture at that size.
+
+        The page says so itself: trame-vtk's client sends the view's size only while its
+        own image stream gets pictures, which now go to the canvas."""
+        if self._set_size(width, height):
+            self.push(False)
+
+    def _set_size(self, width, height) -> bool:
+        """Give the render window the page's view size; whether it changed."""
+        try:
+            size = [int(width), int(height)]
+        except (TypeError, ValueError):
+            return False
+        rw = self.app.ws.plotter.render_window
+        if min(size) <= 10 or list(rw.GetSize()[:2]) == size:
+            return False
+        rw.SetSize(*size)
+        delivery = self._delivery()
+        if delivery is not None:  # trame-vtk's own pushes (camera drags) keep this size
+            view = delivery.tracking_views.get(str(delivery.get_global_id(rw)))
+            if view is not None:
+                view["originalSize"] = size
+        return True
 
     def _delivery(self):
         """trame-vtk's image delivery protocol (``None`` before a browser connected)."""
@@ -265,7 +362,8 @@ class SceneView:
         if scale < 1.0:
             rw.SetSize(*small)
         try:
-            rw.Render()
+            with self.app.ws.drawn_coarse(scale < 1.0):  # interactive: the coarse twins
+                rw.Render()
             t1 = time.perf_counter()
             pixels = window_pixels(rw)
         finally:
@@ -283,14 +381,11 @@ class SceneView:
         if delivery is None:
             return False
         t0 = time.perf_counter()
-        view_id = str(delivery.get_global_id(self.app.ws.plotter.render_window))
         self.pictures += 1
-        work = sum(picture.timing.values())
-        delivery.publish("viewport.image.push.subscription", {
-            "image": delivery.addAttachment(picture.data), "format": "jpeg", "id": view_id,
-            "global_id": view_id, "stale": False, "mtime": self.pictures,
-            "size": list(picture.size), "memsize": len(picture.data), "localTime": 0,
-            "workTime": round(work)})
+        picture.number = self.pictures
+        delivery.publish(PICTURE_TOPIC, {
+            "image": delivery.addAttachment(picture.data), "size": list(picture.size),
+            "number": picture.number})
         picture.timing["publish"] = 1000 * (time.perf_counter() - t0)
         picture.sent_at = time.monotonic()
         self._in_flight.append(picture)
@@ -403,18 +498,18 @@ class SceneView:
             except TimeoutError:
                 pass
 
-    def picture_shown(self, count: int = 1) -> None:
-        """The page shows ``count`` new pictures: the oldest on their way; send the latest
-        state if it changed meanwhile."""
+    def picture_shown(self, number: int | None = None) -> None:
+        """The page drew picture ``number`` (see :attr:`Picture.number`): it and the pictures
+        sent before it are off their way; send the latest state if it changed meanwhile."""
         now = time.monotonic()
         try:
-            count = max(1, int(count))
-        except (TypeError, ValueError):
-            count = 1
-        while self._in_flight and now - self._in_flight[0].sent_at > LOST_AFTER_S:
-            self._in_flight.popleft()  # never shown (e.g. sent before the page listened)
-        for _ in range(min(count, len(self._in_flight))):
+            number = int(number)
+        except (TypeError, ValueError):  # not one of ours: the oldest on its way
+            number = self._in_flight[0].number if self._in_flight else 0
+        while self._in_flight and self._in_flight[0].number <= number:
             picture = self._in_flight.popleft()
+            if picture.number < number:
+                continue  # replaced before the page drew it (or never reached it)
             picture.timing["shown"] = 1000 * (now - picture.sent_at)
             self.shown_tag = picture.tag
             self.timing.append(picture.timing)

@@ -33,6 +33,7 @@ from workbench.app.fpedit import move_feature_point, violation_messages
 from workbench.app.modelimport import CleanupSummary, cleanup_summary, read_upload
 from workbench.datasets import DEFAULT_MODEL, list_datasets, resolve_model
 from workbench.errors import WorkbenchError
+from workbench.view.lod import CoarseView, add_coarse_twins, part_coarse_triangles
 from workbench.view.plugin import Layer, load_plugin, resolve_params, run_plugin
 from workbench.view.render import (
     add_feature_point_labels,
@@ -44,7 +45,7 @@ from workbench.view.render import (
     write_png,
 )
 from workbench.view.session import Session
-from workbench.view.textures import set_part_points
+from workbench.view.textures import part_points, set_part_points
 
 #: Largest ``.fap`` upload accepted (bytes); the page holds the whole file.
 MAX_UPLOAD_BYTES = 50_000_000
@@ -178,6 +179,7 @@ class Workspace:
         self.layer: Layer | None = None
         self.plotter = None
         self._meshes: dict | None = None
+        self._coarse = CoarseView([])  # the posed model's coarse twins (interactive pictures)
         self._view_key: tuple | None = None
         self._view_spec: str | None = None
         self._label_actors: list[str] = []  # the selection mark of the current plotter
@@ -711,6 +713,7 @@ class Workspace:
         if plugin is None:
             pl = make_plotter(size)
             self._meshes = add_model(pl, self.model, vertices=self._pose(), textures=textures)
+            self._coarse = self._coarse_twins(pl)
             set_view(pl, self.model, "front")
             self.layer = None
         else:
@@ -719,6 +722,7 @@ class Workspace:
             layer = run_plugin(load_plugin(plugin), self.session, **self.params)
             pl = layer_plotter(layer, self.session.models, size, "front")
             self._meshes = None
+            self._coarse = CoarseView([])
             self.layer = layer
         # no multisampling: most of an offscreen frame's cost on Mesa (docs/web.md)
         pl.render_window.SetMultiSamples(0)
@@ -738,6 +742,19 @@ class Workspace:
         if old is not None:
             old.close()
         return True
+
+    def _coarse_twins(self, pl) -> CoarseView:
+        """The coarse twins of the model's big meshes in ``pl`` (:mod:`workbench.view.lod`)."""
+        parts = self.model.parts
+        return add_coarse_twins(pl, self._meshes, {
+            name: part_coarse_triangles(parts[name], mesh, part_points(mesh, parts[name].vertices))
+            for name, mesh in self._meshes.items()})
+
+    def drawn_coarse(self, on: bool = True):
+        """A context within which the posed model's big meshes are drawn by their coarse
+        twins (``on``; the interactive pictures, :meth:`SceneView.make_picture`); a plugin's
+        layer is drawn as it is."""
+        return self._coarse.drawn_coarse(on and self.layer is None and self._meshes is not None)
 
     def _label_selection(self, pl, posed: dict[str, np.ndarray] | None = None) -> None:
         """Mark the selected feature point where the posed face has it.
