@@ -65,6 +65,14 @@ MIN_VIEW_SHARE = 0.45
 #: The page tells the server its window's width once, at load (:meth:`fit_panels`).
 WINDOW_WIDTH_JS = "window.trame.trigger('window_width', [window.innerWidth]);"
 
+#: The page's own style. Sliders jump to the values the server sets instead of sliding there:
+#: while a file plays, the frame slider and the FAP sliders follow it twice a second, and
+#: each 0.2 s slide cost headless Chromium a dozen redrawn frames (6 of its 28 ms of CPU a
+#: shown picture, docs/web.md "Speed"). A drag still moves the thumb with the pointer.
+PAGE_CSS = """
+.v-slider-thumb, .v-slider-track__fill { transition: none !important; }
+"""
+
 
 def panels_that_fit(width: float) -> tuple[bool, bool]:
     """Whether the (left, right) side panels start open in a window ``width`` px wide.
@@ -347,6 +355,7 @@ class WorkbenchApp:
             from trame.widgets import client
 
             client.Script(WINDOW_WIDTH_JS)
+            client.Style(PAGE_CSS)
             with v3.VAppBar(density="compact", elevation=1):
                 v3.VAppBarNavIcon(click=f"{keys.LEFT_OPEN} = !{keys.LEFT_OPEN}",
                                   id="left-toggle")
