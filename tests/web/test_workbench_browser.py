@@ -271,6 +271,44 @@ def test_camera_toolbar_and_the_first_click_after_it(page):
         "(was) => document.querySelector('#fp-title').innerText !== was", arg=was)
 
 
+def test_a_camera_drag_follows_the_mouse_without_a_queue(page):
+    """A 1.5 s drag turns the view with interactive pictures (smaller than the view, drawn
+    as the page takes them); after the release at most the picture on its way and the
+    full-size one of the final camera arrive (each mouse event drawn at full size had left
+    the server seconds behind, 30-40 pictures after the release); the drag selects nothing.
+    Prints the pictures/s during the drag."""
+    page.locator("#camera-front").click()
+    before = wait_for_picture(page)
+    was = page.locator("#fp-title").inner_text()
+    box = page.locator("#view").bounding_box()
+    x0, y = box["x"] + box["width"] * 0.3, box["y"] + box["height"] * 0.5
+    n, t0 = len(_pictures(page)), _now(page)
+    page.mouse.move(x0, y)
+    page.mouse.down()
+    steps = 45
+    for i in range(steps):
+        page.mouse.move(x0 + box["width"] * 0.4 * (i + 1) / steps, y)
+        page.wait_for_timeout(33)  # a hand's pace: about 30 mouse events a second
+    t_up = _now(page)
+    page.mouse.up()
+    page.wait_for_timeout(1000)  # anything still queued would arrive now
+    after = wait_for_picture(page)  # full size, settled
+    assert image_difference(after, before) > 0.05  # turned
+    pictures = _pictures(page)[n:]
+    during = [t for t in pictures if t <= t_up]
+    late = [t for t in pictures if t > t_up]
+    small = [t for t in page.evaluate("window.__small") if t0 < t <= t_up]
+    # interactive pictures (a full-size one only where the stream paused for the rest delay)
+    assert len(during) >= 5 and len(small) >= 0.8 * len(during), (len(during), len(small))
+    assert len(late) <= 2, f"{len(late)} pictures arrived after the release"
+    assert page.locator("#fp-title").inner_text() == was
+    print(f"\ncamera drag on generic-b: {len(during) / ((t_up - t0) / 1000):.1f} pictures/s "
+          f"during the drag, {len(late)} after the release; load average "
+          f"{os.getloadavg()[0]:.2f}")
+    page.locator("#camera-front").click()
+    wait_for_change(page, after, min_fraction=0.05)
+
+
 def test_the_label_follows_the_selection(page):
     """Clicking another point moves the 3D label there (the quick redraw path too)."""
     shown = view_image(page)

@@ -12,7 +12,8 @@ into a canvas laid over trame-vtk's view (:data:`CANVAS_VIEW_JS`), which
 still takes the mouse. trame-vtk's own path encodes in a thread and, finding
 the JPEG not ready, re-checks 0.5 s later: that wait was most of the 0.6-0.8 s
 a slider move took to show (issue 18). Its pushes for the view (camera drags,
-resizes, mouse events) are routed through :meth:`SceneView.send_picture` too.
+wheel zooms, resizes) are routed through :meth:`SceneView.push` too, a drag's
+as interactive pictures.
 
 Flow control: the page tells the server which picture it has drawn (the
 ``picture_shown`` trigger, with the picture's number). While a picture is on
@@ -312,10 +313,13 @@ class SceneView:
         return delivery
 
     def _take_over(self, delivery) -> None:
-        """Route trame-vtk's own picture pushes (camera drags, resizes, mouse events) for this
-        view through :meth:`send_picture`: its threaded encoder could otherwise publish an
-        older picture after a newer one (a click's label drawn, then the picture from the
-        mouse-up before it)."""
+        """Route trame-vtk's own picture pushes (camera drags, wheel zooms, resizes) for this
+        view through :meth:`push`: flow-controlled like the app's own pictures, and, while
+        the mouse drives the camera, interactive ones (smaller, the coarse twins, the
+        full-size picture once the camera rests). Pushed at once, each of a drag's mouse
+        events drew a full-size picture, and the server fell 2 s behind the mouse; its
+        threaded encoder could also publish an older picture after a newer one (a click's
+        label drawn, then the picture from the mouse-up before it)."""
         own = delivery.push_render
 
         def push_render(v_id, ignore_animation=False, stale_count=0):
@@ -324,7 +328,8 @@ class SceneView:
                 size = delivery.tracking_views.get(v_id, {}).get("originalSize")
                 if size and size[0] > 10 and size[1] > 10 and list(rw.GetSize()) != list(size):
                     rw.SetSize(int(size[0]), int(size[1]))  # the page's view size
-                self.send_picture()
+                # between a press and its release (trame-vtk's "animation" of the view)
+                self.push(False, interactive=bool(delivery.views_in_animations))
                 return None
             return own(v_id, ignore_animation, stale_count)
 
@@ -537,6 +542,9 @@ class SceneView:
         if interactor is None or interactor is self._watched:
             return
         self._watched = interactor
+        # the interactor style would draw a full-size picture on every mouse event of a
+        # drag; the pictures the page gets are drawn by push() (see _take_over)
+        interactor.EnableRenderOff()
         for event in ("LeftButtonPressEvent", "RightButtonPressEvent",
                       "MiddleButtonPressEvent"):
             interactor.AddObserver(event, self._on_press, 1.0)
