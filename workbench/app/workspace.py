@@ -40,6 +40,7 @@ from workbench.view.render import (
     add_model,
     layer_plotter,
     make_plotter,
+    redraw_layer,
     set_view,
     snapshot,
     write_png,
@@ -720,6 +721,11 @@ class Workspace:
             if self.session.textures != textures:  # plugins draw plain parts textured too
                 self.session = self.session.replace(textures=textures)
             layer = run_plugin(load_plugin(plugin), self.session, **self.params)
+            if (old is not None and self.layer is not None and self.model_spec == self._view_spec
+                    and self._view_key == (id(self.model), False, layer.n_viewports, textures)):
+                redraw_layer(old, layer)  # the same model and layout: the window is kept
+                self.layer = layer
+                return False
             pl = layer_plotter(layer, self.session.models, size, "front")
             self._meshes = None
             self._coarse = CoarseView([])

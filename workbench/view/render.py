@@ -546,6 +546,19 @@ def add_layer(pl: pv.Plotter, layer) -> None:
     pl.subplot(0, 0)
 
 
+def redraw_layer(pl: pv.Plotter, layer) -> None:
+    """Draw ``layer`` into ``pl`` in place of what it shows (one viewport per subplot, as
+    :func:`layer_plotter` made it), keeping its window, size and cameras.
+
+    A played frame of a plugin's layer is drawn this way: a new plotter costs a new GL
+    context, with every shader compiled again, and its first render took 120-150 ms of
+    a frame on Mesa llvmpipe.
+    """
+    pl.clear()  # actors, texts, scalar bars and lights; the cameras stay
+    _add_lights(pl)
+    add_layer(pl, layer)
+
+
 def layer_plotter(
     layer,
     models,
