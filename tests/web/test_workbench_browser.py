@@ -273,10 +273,11 @@ def test_camera_toolbar_and_the_first_click_after_it(page):
 
 def test_a_camera_drag_follows_the_mouse_without_a_queue(page):
     """A 1.5 s drag turns the view with interactive pictures (smaller than the view, drawn
-    as the page takes them); after the release at most the picture on its way and the
-    full-size one of the final camera arrive (each mouse event drawn at full size had left
-    the server seconds behind, 30-40 pictures after the release); the drag selects nothing.
-    Prints the pictures/s during the drag."""
+    as the page takes them); after the release at most the picture on its way, the one of
+    the last mouse moves (sent while it was) and the full-size one of the final camera
+    arrive, one more for the rest delay at worst (each mouse event drawn at full size had
+    left the server seconds behind, 30-40 pictures after the release); the drag selects
+    nothing. Prints the pictures/s during the drag."""
     page.locator("#camera-front").click()
     before = wait_for_picture(page)
     was = page.locator("#fp-title").inner_text()
@@ -300,7 +301,7 @@ def test_a_camera_drag_follows_the_mouse_without_a_queue(page):
     small = [t for t in page.evaluate("window.__small") if t0 < t <= t_up]
     # interactive pictures (a full-size one only where the stream paused for the rest delay)
     assert len(during) >= 5 and len(small) >= 0.8 * len(during), (len(during), len(small))
-    assert len(late) <= 2, f"{len(late)} pictures arrived after the release"
+    assert len(late) <= 4, f"{len(late)} pictures arrived after the release"
     assert page.locator("#fp-title").inner_text() == was
     print(f"\ncamera drag on generic-b: {len(during) / ((t_up - t0) / 1000):.1f} pictures/s "
           f"during the drag, {len(late)} after the release; load average "
