@@ -110,7 +110,7 @@ def test_listening_drops_what_was_sent_before_and_sends_the_picture(view, monkey
     monkeypatch.setattr(v, "push", lambda new, interactive=False: pushed.append(new))
     v.publish(_picture("before"))
     v.view_listening(640, 480)
-    assert v.listening and not v.busy
+    assert not v.busy
     assert rw.size == [640, 480] and pushed == [False]
 
 

@@ -99,12 +99,14 @@ CANVAS_VIEW_JS = """
     const view = window.facewbView;
     view.drawn += 1;
     view.size = msg.size;
-    // straight to the server: trame's trigger() counts the call as "busy", and the busy
-    // flag's changes cost the page a state update and a redraw each
-    session.call('trame.trigger', ['picture_shown', [msg.number], {}]);
+    trigger('picture_shown', [msg.number]);
     for (const f of view.listeners) f(view);
   }
   const session = window.trame.client.getConnection().getSession();
+  // straight to the server: trame's trigger() counts each call as "busy", and the busy
+  // flag's changes cost the page a state update and a redraw each
+  const trigger = (name, args) => session.call('trame.trigger', [name, args, {}])
+    .catch((e) => console.warn(name, e));
   window.facewbView = {drawn: 0, size: [0, 0], listeners: []};
   session.subscribe('PICTURE_TOPIC', (args) => {
     const msg = Array.isArray(args) ? args[0] : args;
@@ -117,9 +119,9 @@ CANVAS_VIEW_JS = """
     new ResizeObserver(() => {
       if (!fit(c)) return;
       if (last) paint(c, last);  // stretched until the picture of the new size comes
-      session.call('trame.trigger', ['view_resized', [c.width, c.height], {}]);
+      trigger('view_resized', [c.width, c.height]);
     }).observe(c);
-    session.call('trame.trigger', ['view_listening', [c.width, c.height], {}]);
+    trigger('view_listening', [c.width, c.height]);
   };
   watch();
 })();
@@ -227,9 +229,7 @@ class SceneView:
         self._retry = None  # the timer of _retry_now
         self._stale_interactive = False  # ... only by interactive changes
         self._still = None  # the timer of the still picture after interactive ones
-        self._patched = None  # the image delivery whose pushes go through send_picture
-        #: the page's canvas listens (:data:`CANVAS_VIEW_JS`): pictures sent before are lost
-        self.listening = False
+        self._patched = None  # the image delivery whose pushes go through push()
 
     def ui(self) -> None:
         """Add the camera toolbar and the view widget (inside the page's main area)."""
@@ -267,7 +267,6 @@ class SceneView:
     def view_listening(self, width: int = 0, height: int = 0) -> None:
         """The page's canvas (``width`` x ``height`` pixels) listens for pictures: send it
         the current one (full size)."""
-        self.listening = True
         self._in_flight.clear()  # sent before it listened: never shown
         self._free.set()
         self._stale = False

@@ -121,7 +121,7 @@ def part_coarse_triangles(part, mesh: pv.PolyData, rest_points: np.ndarray,
     if key not in cache:
         triangles = mesh.faces.reshape(-1, 4)[:, 1:]
         keep = (colour_edges(triangles, np.asarray(mesh.point_data["rgb"]) / 255.0)
-                if "rgb" in mesh.point_data else None)
+                if "rgb" in mesh.point_data and len(triangles) > budget else None)
         cache[key] = coarse_triangles(rest_points, triangles, keep, budget)
     return cache[key]
 
@@ -195,9 +195,6 @@ class CoarseView:
 
     def __init__(self, twins: list[Twin]) -> None:
         self.twins = twins
-
-    def __bool__(self) -> bool:
-        return bool(self.twins)
 
     @contextlib.contextmanager
     def drawn_coarse(self, on: bool = True) -> Iterator[None]:
