@@ -110,14 +110,9 @@ def part_points(mesh: pv.PolyData, vertices: np.ndarray) -> np.ndarray:
     return np.asarray(vertices)
 
 
-def set_part_points(mesh: pv.PolyData, vertices: np.ndarray,
-                    normals: np.ndarray | None = None) -> None:
+def set_part_points(mesh: pv.PolyData, vertices: np.ndarray) -> None:
     """Move a part's mesh to new vertex positions, split (textured) or not; a mesh drawn
-    smooth (with point normals) gets its normals recomputed for them.
-
-    ``normals``: the mesh's normals at its new points when already computed
-    (:func:`workbench.view.normals.mesh_normals` of :func:`part_points`).
-    """
+    smooth (with point normals) gets its normals recomputed for them."""
     mesh.points = part_points(mesh, vertices)
-    if normals is not None or mesh.GetPointData().GetNormals() is not None:
-        set_point_normals(mesh, normals)
+    if mesh.GetPointData().GetNormals() is not None:
+        set_point_normals(mesh)
